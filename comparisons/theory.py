@@ -1,0 +1,92 @@
+"""What error the lecture's method must have at a given dt: the leading term of the global error.
+
+For y' = f(y) with y = (x, v) and a = f_v(y), the slides' semi-implicit Euler
+v ← v + a dt, x ← x + v_new dt has local error (method − exact) per step
+
+    x: +½ a dt²,   v: −½ ȧ dt²
+
+(expand x(t+h) = x + hv + ½h²a + O(h³) against x + hv + h²a, and v(t+h) = v + ha + ½h²ȧ against
+v + ha).  The global error is then e(t) = dt·e₁(t) + O(dt²), where e₁ solves the variational equation
+
+    e₁' = J(y(t)) e₁ + (½ a(t), −½ ȧ(t)),   e₁(0) = 0,
+
+J = ∂f/∂y along the exact solution.  For free fall this gives e₁ = (½ g t, 0): the position ends
+exactly ½|g|·t·dt below the parabola.  Explicit Euler (x ← x + v_old dt) has local error
+(−½ a, −½ ȧ) instead; the error signature of a trajectory thus names the integrator that made it.
+
+The helpers here integrate that equation with scipy for any smooth right-hand side, with J by
+central differences, so each scenario's tolerance follows from its own dynamics.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+Rhs = Callable[[float, NDArray[np.float64]], NDArray[np.float64]]
+
+#: local error coefficients (x, v) of the schemes we can name, per unit dt², as multiples of (a, ȧ)
+SCHEMES = {
+    "semi_implicit_euler": (+0.5, -0.5),  # the slides: v first, then x with the new v
+    "explicit_euler": (-0.5, -0.5),  # x with the old v
+    "position_first_euler": (-0.5, +0.5),  # x with the old v, then v with a at the new x (pymunk)
+}
+
+#: factor on the leading-order error allowing for the O(dt²) remainder where dt·‖J‖ ≤ 0.01
+REMAINDER_ALLOWANCE = 1.25
+
+
+def _jacobian(f: Rhs, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
+    n = len(y)
+    J = np.empty((n, n))
+    for j in range(n):
+        h = 1e-6 * max(1.0, abs(y[j]))
+        e = np.zeros(n)
+        e[j] = h
+        J[:, j] = (f(t, y + e) - f(t, y - e)) / (2 * h)
+    return J
+
+
+def leading_error(f: Rhs, y0: NDArray[np.float64], times: NDArray[np.float64], n_pos: int,
+                  breakpoints: list[float] | None = None, scheme: str = "semi_implicit_euler",
+                  velocity_only: bool = False) -> NDArray[np.float64]:
+    """e₁(t) at ``times`` (shape (k, len(y0))): the global error of ``scheme`` is dt·e₁(t) + O(dt²).
+
+    ``y0 = (x, v)`` with the first ``n_pos`` components positions.  ``f`` must be smooth between
+    ``breakpoints`` (engine switches), where the integration restarts.  With ``velocity_only`` the state
+    is a velocity alone (e.g. ω of Euler's equations, updated by explicit Euler): local error −½ ȧ.
+    """
+    cx, cv = SCHEMES[scheme]
+    n = len(y0)
+
+    def rhs(t, z):
+        y, e = z[:n], z[n:]
+        fy = f(t, y)
+        J = _jacobian(f, t, y)
+        ydot_dot = J @ fy  # d/dt f(y(t)) on a smooth piece
+        src = np.empty(n)
+        if velocity_only:
+            src[:] = -0.5 * ydot_dot
+        else:
+            src[:n_pos] = cx * fy[n_pos:]  # a
+            src[n_pos:] = cv * ydot_dot[n_pos:]  # ȧ
+        return np.concatenate([fy, J @ e + src])
+
+    edges = sorted({0.0, float(times[-1]), *[b for b in (breakpoints or []) if 0 < b < times[-1]]})
+    z = np.concatenate([np.asarray(y0, float), np.zeros(n)])
+    out = np.empty((len(times), n))
+    for a, b in zip(edges[:-1], edges[1:]):
+        inside = (times >= a) & (times <= b)
+        sol = solve_ivp(rhs, (a, b), z, method="DOP853", rtol=1e-10, atol=1e-13, dense_output=True)
+        if inside.any():
+            out[inside] = sol.sol(times[inside]).T[:, n:]
+        z = sol.y[:, -1]
+    return out
+
+
+def roundoff(steps: int, scale: float) -> float:
+    """A bound on accumulated rounding: 4 ε per operation on a quantity of size ``scale``, per step."""
+    return 4 * np.finfo(float).eps * max(steps, 1) * max(scale, 1.0)

@@ -1,0 +1,193 @@
+"""The ``pbm`` command line: list scenarios, run one, build the report, benchmark, grade.
+
+Bad input gives one line ``pbm: error: …`` on stderr and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import Any
+
+import click
+
+from . import registry
+from . import scenario as catalog
+from .errors import PbmError
+
+
+def parse_sets(items: tuple[str, ...]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise PbmError(f"--set takes KEY=VALUE, got {item!r}")
+        out[key.strip()] = value.strip()
+    return out
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="pbm-harness")
+def cli() -> None:
+    """pbm-harness: verify the course's physics models against analytic truths, on every engine."""
+
+
+@cli.command("list")
+@click.option("--json", "as_json", is_flag=True, help="machine-readable output")
+@click.option("--matrix/--no-matrix", default=True, help="show which engines run each scenario")
+def list_cmd(as_json: bool, matrix: bool) -> None:
+    """Scenarios, what each checks, and the scenario × engine matrix."""
+    from .matrix import support_matrix
+
+    scenarios = catalog.catalog()
+    cells = support_matrix(scenarios.values()) if matrix else {}
+    if as_json:
+        out = [{"name": s.name, "model": s.model, "lecture": s.lecture, "checks": s.checks, "truth": s.truth,
+                "parameters": {k: {"value": p.value, "unit": p.unit, "doc": p.doc}
+                               for k, p in s.params.items() if not p.hidden},
+                "engines": cells.get(s.name, {})} for s in scenarios.values()]
+        click.echo(json.dumps(out, indent=2))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    engines = sorted({e for row in cells.values() for e in row})
+    table = Table(title="pbm scenarios", show_lines=False)
+    table.add_column("scenario", style="bold")
+    table.add_column("§")
+    table.add_column("checks", ratio=3)
+    for e in engines:
+        table.add_column(e, justify="center")
+    for s in scenarios.values():
+        marks = ["✓" if cells[s.name][e] is None else "·" for e in engines]
+        table.add_row(s.name, s.lecture.split()[0], s.checks, *marks)
+    Console(width=200 if not sys.stdout.isatty() else None).print(table)
+    if engines:
+        click.echo("✓ runs, · cannot run (`pbm list --json` says why)")
+
+
+def _format(x: Any) -> str:
+    if isinstance(x, float):
+        return f"{x:.10g}"
+    if isinstance(x, list) and len(x) <= 8 and all(isinstance(v, (int, float)) for v in x):
+        return "[" + ", ".join(f"{v:.10g}" for v in x) + "]"
+    if isinstance(x, list):
+        return f"[{len(x)} items]"
+    return str(x)
+
+
+@cli.command("run")
+@click.argument("scenario")
+@click.option("--engine", "-e", default="reference", show_default=True, help="implementation, e.g. mujoco:rk4")
+@click.option("--dt", type=str, default=None, help="time step in seconds (default: the scenario's)")
+@click.option("--duration", type=str, default=None, help="simulated time in seconds (default: the scenario's)")
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="override a scenario parameter")
+@click.option("--json", "as_json", is_flag=True, help="print exactly one JSON object on stdout")
+@click.option("--trajectory/--no-trajectory", default=False, help="include the sampled trajectory in --json")
+def run_cmd(scenario: str, engine: str, dt: str | None, duration: str | None, sets: tuple[str, ...],
+            as_json: bool, trajectory: bool) -> None:
+    """Run SCENARIO on an engine and compare it with the analytic truth."""
+    from .runner import run_case
+
+    dt_v = catalog.validate_dt(dt) if dt is not None else None
+    dur_v = catalog.validate_positive("duration", duration) if duration is not None else None
+    rec = run_case(scenario, engine, dt=dt_v, overrides=parse_sets(sets), duration=dur_v,
+                   trajectories=trajectory)
+    if as_json:
+        click.echo(json.dumps(rec))
+    else:
+        _print_record(rec)
+    if rec["status"] == "unsupported":
+        raise PbmError(f"{rec['engine']} cannot run {rec['scenario']}: {rec['reason']}")
+    if rec["status"] == "failed":
+        raise PbmError(f"{rec['engine']} failed on {rec['scenario']}: {rec['reason']}")
+
+
+def _print_record(rec: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    head = f"[bold]{rec['scenario']}[/] on [bold]{rec['engine']}[/] ({rec.get('engine_version')})"
+    if rec.get("dt"):
+        head += f"  dt = {rec['dt']:g} s, {rec['steps']} steps"
+    con.print(head)
+    if rec["status"] != "ok":
+        con.print(f"[red]{rec['status']}[/]: {rec['reason']}")
+        return
+    t = Table("quantity", "implementation", "truth")
+    for k, v in rec["values"].items():
+        if k in rec["truth"] or not isinstance(v, list) or len(v) <= 8:
+            t.add_row(k, _format(v), _format(rec["truth"].get(k, "")))
+    con.print(t)
+    checks = {c["metric"]: c for c in rec["checks"]}
+    m = Table("metric", "value", "bound", "")
+    for k, v in rec["metrics"].items():
+        c = checks.get(k)
+        mark = "" if c is None else ("[green]pass[/]" if c["passed"] else "[red]FAIL[/]")
+        m.add_row(k, _format(v), _format(c["bound"]) if c else "", mark)
+    con.print(m)
+    if rec.get("timing") and rec["timing"]["steps"]:
+        tm = rec["timing"]
+        con.print(f"stepping: {tm['wall_s']:.4g} s wall for {tm['steps']} steps")
+    for note in rec.get("notes", []) + rec.get("truth_notes", []):
+        con.print(f"note: {note}")
+
+
+@cli.command("report", context_settings={"ignore_unknown_options": False})
+@click.option("--quick", is_flag=True, help="a reduced ladder for a first look")
+@click.option("--out", "out_dir", default="reports/out", show_default=True, help="output folder")
+@click.option("--engines", default=None, help="comma-separated engines (default: all installed)")
+@click.option("--executor", default="process", show_default=True,
+              help="'process' (local processes), 'serial', or dask://HOST:PORT")
+@click.option("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+def report_cmd(quick: bool, out_dir: str, engines: str | None, executor: str, workers: int | None) -> None:
+    """Run the whole comparison and write reports/out/index.html and results.json."""
+    from reports.build import build_report
+
+    path = build_report(out_dir=out_dir, quick=quick, engines=engines.split(",") if engines else None,
+                        executor=executor, workers=workers, argv=sys.argv)
+    click.echo(f"wrote {path}")
+
+
+@cli.command("bench")
+@click.option("--quick", is_flag=True, help="fewer repetitions")
+def bench_cmd(quick: bool) -> None:
+    """Benchmarks that print figures: adapter overhead, particle throughput, report time."""
+    from benchmarks.run import main as bench_main
+
+    bench_main(quick=quick)
+
+
+def _grade_entry() -> None:
+    try:
+        from grading.cli import grade_cmd
+    except ImportError:
+        return
+    cli.add_command(grade_cmd, "grade")
+
+
+_grade_entry()
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: one-line errors, exit 2 on bad input."""
+    try:
+        cli.main(args=argv, prog_name="pbm", standalone_mode=False)
+    except PbmError as exc:
+        click.echo(f"pbm: error: {exc}", err=True)
+        sys.exit(exc.exit_code)
+    except click.exceptions.Abort:
+        click.echo("pbm: aborted", err=True)
+        sys.exit(130)
+    except click.ClickException as exc:
+        click.echo(f"pbm: error: {exc.format_message()}", err=True)
+        sys.exit(2)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)
+    except BrokenPipeError:
+        sys.exit(0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,36 @@
+"""Which engine can run which scenario: ``None`` (yes) or the reason it cannot."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from . import registry
+from .scenario import Scenario
+
+
+def engine_labels() -> list[str]:
+    """Every registered engine and each of its variants, e.g. mujoco, mujoco:rk4, …"""
+    out = []
+    for name in sorted(registry.available()):
+        out.append(name)
+        try:
+            out.extend(f"{name}:{v}" for v in registry.variants(name) if v != "default")
+        except Exception:  # an engine that fails to import is listed, and says so in each cell
+            pass
+    return out
+
+
+def support_matrix(scenarios: Iterable[Scenario], engines: list[str] | None = None) -> dict[str, dict[str, str | None]]:
+    cells: dict[str, dict[str, str | None]] = {}
+    impls = {}
+    for label in engines or engine_labels():
+        try:
+            impls[label] = registry.get(label)
+        except Exception as exc:  # noqa: BLE001 - report the import failure in every cell
+            impls[label] = f"cannot load {label}: {type(exc).__name__}: {exc}"
+    for sc in scenarios:
+        row = {}
+        for label, impl in impls.items():
+            row[label] = impl if isinstance(impl, str) else impl.supports(sc.model, sc.name)
+        cells[sc.name] = row
+    return cells

@@ -1,0 +1,261 @@
+"""Scenario files: engine-neutral descriptions of one lecture model's test, validated on load.
+
+A scenario is a TOML file in ``scenarios/``.  Every parameter carries its value, its unit and a
+one-line doc; the file names the lecture model it exercises, the analytic truth it is compared
+against, and (for time-stepped models) its duration and default step.  Loading validates every
+field with pydantic and reports the first problem as one line that names the file and the field.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .derived import derive
+from .errors import ScenarioError, UnknownNameError
+from .protocol import Request
+
+#: The lecture models a scenario can exercise; each implementation answers some of them.
+Model = Literal[
+    "particle",  # §1.2–1.3: a point mass under constant gravity, semi-implicit Euler
+    "particle_system",  # §1.2: the explosion, many particles from one point
+    "bouncing_ball",  # §1.3: the particle bouncing on y = 0 with restitution e
+    "rigid_body_2d",  # §1.6: planar rigid body, engines (hovercraft), drag, applied torque
+    "rigid_body_3d",  # §1.5: torque-free rotation of a 3D rigid body
+    "inertia",  # §1.5: moments of inertia of a shape
+    "center_of_mass",  # §1.1: centre of mass of point masses or of a density over a shape
+    "newton",  # §1.1/§1.5: net force, acceleration, momentum, torque, angular momentum
+    "time_dilation",  # §1.1: Δt_e = Δt / √(1 − v²/c²)
+    "light_clock",  # §1.1: the light clock simulated as geometry
+    "stopwatch",  # §1.1: the StopWatch's semantics as events and clock readings
+]
+
+ParamValue = float | int | bool | str | list[Any] | dict[str, Any]
+
+
+class Param(BaseModel):
+    """One documented parameter: ``x0 = { value = [0, 1, 0], unit = "m", doc = "initial position" }``."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    value: ParamValue
+    unit: str = Field(description="SI unit, '1' for dimensionless, '' for non-numeric")
+    doc: str
+    min: float | None = None
+    max: float | None = None
+    exclusive_min: bool = False
+    exclusive_max: bool = False
+    choices: list[str] | None = None
+    hidden: bool = False  # generated from other parameters (e.g. a seed); not settable
+
+    @model_validator(mode="after")
+    def _value_in_range(self) -> "Param":
+        check_param_value("value", self, self.value)
+        return self
+
+
+def _numbers(value: Any) -> list[float]:
+    """All numbers inside a (nested) value, for range and finiteness checks."""
+    if isinstance(value, bool):
+        return []
+    if isinstance(value, (int, float)):
+        return [float(value)]
+    if isinstance(value, list):
+        return [x for item in value for x in _numbers(item)]
+    return []
+
+
+def check_param_value(name: str, param: Param, value: Any) -> None:
+    """Raise ValueError if ``value`` is outside the parameter's declared range or choices."""
+    for x in _numbers(value):
+        if not math.isfinite(x):
+            raise ValueError(f"{name} must be finite, got {x!r}")
+        if param.min is not None and (x < param.min or (param.exclusive_min and x == param.min)):
+            op = ">" if param.exclusive_min else ">="
+            raise ValueError(f"{name} must be {op} {param.min:.12g} {param.unit}".rstrip() + f", got {x:.12g}")
+        if param.max is not None and (x > param.max or (param.exclusive_max and x == param.max)):
+            op = "<" if param.exclusive_max else "<="
+            raise ValueError(f"{name} must be {op} {param.max:.12g} {param.unit}".rstrip() + f", got {x:.12g}")
+    if param.choices is not None and value not in param.choices:
+        raise ValueError(f"{name} must be one of {', '.join(param.choices)}, got {value!r}")
+
+
+class TimeSpec(BaseModel):
+    """Time stepping of a time-stepped scenario."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    duration: float = Field(gt=0, description="simulated time, s")
+    dt: float = Field(gt=0, description="default step, s")
+    samples: int = Field(default=200, ge=2, description="states reported along the run (at most)")
+
+
+class Scenario(BaseModel):
+    """An engine-neutral scenario, as read from ``scenarios/NAME.toml``."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str
+    title: str
+    model: Model
+    lecture: str = Field(description="slide section, e.g. '1.3'")
+    checks: str = Field(description="what the scenario checks, in one or two sentences")
+    truth: str = Field(description="name of the analytic truth in comparisons.truths")
+    time: TimeSpec | None = None
+    params: dict[str, Param] = Field(default_factory=dict)
+    tags: list[str] = Field(default_factory=list)
+    hard_case: dict[str, Any] | None = Field(
+        default=None, description="for stability cases: what surviving means, stated in the file"
+    )
+    path: str | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _identifier(cls, v: str) -> str:
+        if not v.replace("_", "").isalnum() or not v[0].isalpha():
+            raise ValueError(f"name must be an identifier like free_fall, got {v!r}")
+        return v
+
+    # -- parameters ---------------------------------------------------------------------------
+    def defaults(self) -> dict[str, Any]:
+        return {k: p.value for k, p in self.params.items()}
+
+    def resolve(self, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+        """Default parameters with ``overrides`` applied, each type-checked and range-checked."""
+        values = self.defaults()
+        for key, raw in (overrides or {}).items():
+            if key not in self.params or self.params[key].hidden:
+                known = ", ".join(k for k, p in self.params.items() if not p.hidden) or "none"
+                raise UnknownNameError(f"scenario {self.name} has no parameter {key!r} (parameters: {known})")
+            param = self.params[key]
+            value = coerce_like(param.value, raw, f"{self.name}.{key}")
+            try:
+                check_param_value(f"{self.name}.{key}", param, value)
+            except ValueError as exc:
+                raise ScenarioError(str(exc)) from None
+            values[key] = value
+        return values
+
+    # -- requests -----------------------------------------------------------------------------
+    def request(self, dt: float | None = None, overrides: dict[str, Any] | None = None,
+                duration: float | None = None) -> Request:
+        """Build the request every implementation answers.
+
+        For time-stepped scenarios the number of steps is ``round(duration / dt)`` (at least 1)
+        and the reported final time is ``steps * dt`` exactly; the truth is evaluated there.
+        """
+        params = derive(self.model, self.resolve(overrides))
+        if self.time is None:
+            if dt is not None:
+                raise ScenarioError(f"scenario {self.name} is not time-stepped; --dt does not apply")
+            return Request(scenario=self.name, model=self.model, params=params)
+        dt = self.time.dt if dt is None else validate_dt(dt)
+        duration = self.time.duration if duration is None else validate_positive("duration", duration)
+        steps = max(1, round(duration / dt))
+        stride = max(1, steps // (self.time.samples - 1))
+        return Request(scenario=self.name, model=self.model, params=params, dt=dt, steps=steps,
+                       sample_stride=stride)
+
+
+def validate_dt(dt: Any) -> float:
+    return validate_positive("dt", dt, unit="s")
+
+
+def validate_positive(name: str, value: Any, unit: str = "s") -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{name} must be a number of {unit}, got {value!r}") from None
+    if not math.isfinite(x) or x <= 0:
+        raise ScenarioError(f"{name} must be a positive finite number of {unit}, got {value!r}")
+    return x
+
+
+def coerce_like(default: Any, raw: Any, where: str) -> Any:
+    """Coerce ``raw`` (a CLI string or a Python value) to the type of ``default``.
+
+    Strings are parsed as TOML values (``1.5``, ``[0, 1, 0]``, ``true``, ``"name"``), with a bare word
+    accepted for string parameters.  Lists keep their length and element type.
+    """
+    if isinstance(raw, str) and not isinstance(default, str):
+        try:
+            raw = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            raise ScenarioError(f"{where}: cannot parse {raw!r} as {type(default).__name__}") from None
+    if isinstance(default, bool):
+        if not isinstance(raw, bool):
+            raise ScenarioError(f"{where} must be true or false, got {raw!r}")
+        return raw
+    if isinstance(default, (int, float)) and not isinstance(default, bool):
+        if isinstance(raw, bool) or not isinstance(raw, (int, float)):
+            raise ScenarioError(f"{where} must be a number, got {raw!r}")
+        if isinstance(default, int) and not isinstance(default, bool):
+            if float(raw) != int(raw):
+                raise ScenarioError(f"{where} must be an integer, got {raw!r}")
+            return int(raw)
+        return float(raw)
+    if isinstance(default, str):
+        return str(raw)
+    if isinstance(default, list):
+        if not isinstance(raw, list):
+            raise ScenarioError(f"{where} must be a list like {default!r}, got {raw!r}")
+        if default and all(isinstance(x, (int, float)) for x in default) and len(raw) != len(default):
+            raise ScenarioError(f"{where} must have {len(default)} components, got {len(raw)}")
+        if default and not isinstance(default[0], (dict, list)):
+            return [coerce_like(default[0], x, where) for x in raw]
+        return raw
+    return raw
+
+
+# -- the catalog ----------------------------------------------------------------------------------
+
+def catalog_dir() -> Path:
+    return Path(str(resources.files("scenarios")))
+
+
+def load_file(path: str | Path) -> Scenario:
+    """Load and validate one scenario file; errors name the file and the field."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"{path.name}: no such scenario file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path.name}: not valid TOML: {exc}") from None
+    try:
+        scenario = Scenario.model_validate({**data, "path": str(path)})
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or "(top level)"
+        msg = err["msg"].removeprefix("Value error, ")
+        raise ScenarioError(f"{path.name}: field {field}: {msg}") from None
+    if scenario.name != path.stem:
+        raise ScenarioError(f"{path.name}: field name: {scenario.name!r} does not match the file name")
+    return scenario
+
+
+@cache
+def catalog() -> dict[str, Scenario]:
+    """Every scenario in the catalog, by name, sorted."""
+    files = sorted(catalog_dir().glob("*.toml"))
+    return {s.name: s for s in (load_file(f) for f in files)}
+
+
+def get(name: str) -> Scenario:
+    """The scenario called ``name`` (or loaded from a path ending in .toml)."""
+    if name.endswith(".toml"):
+        return load_file(name)
+    scenarios = catalog()
+    if name not in scenarios:
+        import difflib
+
+        close = difflib.get_close_matches(name, scenarios, n=1)
+        hint = f"; did you mean {close[0]}?" if close else "; `pbm list` shows them"
+        raise UnknownNameError(f"unknown scenario {name!r}{hint}")
+    return scenarios[name]

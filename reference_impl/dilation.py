@@ -1,0 +1,55 @@
+"""Relativistic time dilation (slides §1.1): Δt_e = Δt / √(1 − v²/c²).
+
+Two forms:
+
+- :func:`dilated_interval_naive` evaluates the slides' expression as written.  At v ≪ c, 1 − v²/c²
+  rounds to 1 (v = 1 m/s gives v²/c² ≈ 1.1e-17 < ε/2), so Δt_e − Δt is lost entirely; near c the
+  subtraction 1 − v²/c² cancels and loses up to half the digits.
+- :func:`dilated_interval` uses 1 − β² = (1 − β)(1 + β), β = v/c: 1 − β is exact for β ≥ ½
+  (Sterbenz) and well conditioned below, so γ is within a few ulps for every 0 ≤ v < c.
+  :func:`dilation_excess` gives Δt_e − Δt = Δt · β² / (s (1 + s)), s = √(1 − β²), with no
+  cancellation, so it is meaningful when it is 1e-17 s.
+"""
+
+from __future__ import annotations
+
+import math
+
+C_M_S = 299_792_458.0  # speed of light, m/s (exact by definition of the metre)
+
+
+def _beta(v_m_s: float, c_m_s: float = C_M_S) -> float:
+    if not (math.isfinite(v_m_s) and v_m_s >= 0):
+        raise ValueError(f"speed v must be a finite number >= 0 m/s, got {v_m_s!r}")
+    if v_m_s >= c_m_s:
+        raise ValueError(f"speed v must be below c = {c_m_s:.0f} m/s, got {v_m_s!r}")
+    return v_m_s / c_m_s
+
+
+def dilated_interval_naive(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
+    """Δt / sqrt(1 − v²/c²), exactly as the slides write it (s)."""
+    _beta(v_m_s, c_m_s)
+    return dt_s / math.sqrt(1.0 - v_m_s**2 / c_m_s**2)
+
+
+def sqrt_one_minus_beta2(v_m_s: float, c_m_s: float = C_M_S) -> float:
+    """s = √(1 − β²) computed as √((1 − β)(1 + β)), accurate to an ulp or two."""
+    b = _beta(v_m_s, c_m_s)
+    return math.sqrt((1.0 - b) * (1.0 + b))
+
+
+def lorentz_factor(v_m_s: float, c_m_s: float = C_M_S) -> float:
+    """γ = 1 / √(1 − β²)."""
+    return 1.0 / sqrt_one_minus_beta2(v_m_s, c_m_s)
+
+
+def dilated_interval(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
+    """Δt_e = Δt · γ, stable for every 0 ≤ v < c (s)."""
+    return dt_s / sqrt_one_minus_beta2(v_m_s, c_m_s)
+
+
+def dilation_excess(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
+    """Δt_e − Δt = Δt (γ − 1) = Δt β² / (s (1 + s)), without cancellation (s)."""
+    b = _beta(v_m_s, c_m_s)
+    s = math.sqrt((1.0 - b) * (1.0 + b))
+    return dt_s * (b * b) / (s * (1.0 + s))

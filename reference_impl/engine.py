@@ -1,0 +1,194 @@
+"""The reference implementation as a harness engine: answers every :class:`~pbm.protocol.Request`
+with the models of this package, exactly as the slides compute them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbm import __version__
+from pbm.protocol import Implementation, Request, Result, StepTimer
+
+from . import dilation, inertia, kinematics, light_clock, mass, newton, stopwatch
+from .particles import ParticleSystem
+from .rigid2d import Hovercraft, engines_on_at
+from .rigid3d import RigidBody3D, quaternion_from_matrix
+from .simulator import Simulator
+
+
+def vec3(xy) -> list[float]:
+    """A planar vector (x, y) as (x, y, 0)."""
+    return [float(xy[0]), float(xy[1]), 0.0]
+
+
+class _SystemSimulator(Simulator):
+    """A :class:`Simulator` whose do_simulation steps a particle system (the slides' CDynamicSimulator)."""
+
+    def __init__(self, system: ParticleSystem) -> None:
+        super().__init__()
+        self.system = system
+
+    def do_simulation(self, dt: float, current_time: float) -> None:
+        self.system.step(dt)
+
+
+class ReferenceEngine(Implementation):
+    name = "reference"
+
+    def version(self) -> str:
+        return f"pbm-harness {__version__} (numpy {np.__version__})"
+
+    # -- particles --------------------------------------------------------------------------
+    def _run_system(self, request: Request, system: ParticleSystem) -> tuple[dict, float]:
+        """Step through the lifecycle, recording the mean state at the sample steps; returns
+        (trajectory, wall seconds of stepping)."""
+        sim = _SystemSimulator(system)
+        sim.start()
+        dt, samples = request.dt, request.sample_steps()
+        ts, xs, vs = [0.0], [system.x.mean(axis=0).copy()], [system.v.mean(axis=0).copy()]
+        timer = StepTimer()
+        with timer:
+            done = 0
+            for target in samples[1:]:
+                for k in range(done, target):
+                    sim.actions(dt, k * dt)
+                done = target
+                ts.append(target * dt)
+                xs.append(system.x.mean(axis=0).copy())
+                vs.append(system.v.mean(axis=0).copy())
+        sim.stop()
+        return {"t": ts, "position": xs, "velocity": vs}, timer.wall_s
+
+    def run_particle(self, request: Request) -> Result:
+        p = request.params
+        system = ParticleSystem([p["x0"]], [p["v0"]], p["g"])
+        traj, wall = self._run_system(request, system)
+        values = {"final_position": system.x[0].tolist(), "final_velocity": system.v[0].tolist()}
+        return self.result(request, values, trajectory=traj, wall_s=wall, steps=request.steps)
+
+    def run_particle_system(self, request: Request) -> Result:
+        p = request.params
+        v0 = np.asarray(p["initial_velocities"], dtype=float)
+        system = ParticleSystem(np.tile(p["x0"], (len(v0), 1)), v0, p["g"])
+        timer = StepTimer()
+        with timer:
+            system.step_many(request.dt, request.steps)
+        values = {"final_position": system.x.mean(axis=0).tolist(),
+                  "final_velocity": system.v.mean(axis=0).tolist(),
+                  "final_positions": system.x.tolist()}
+        return self.result(request, values, wall_s=timer.wall_s, steps=request.steps)
+
+    def run_bouncing_ball(self, request: Request) -> Result:
+        """The slides' bounce; apex = highest y between two impacts, found at every step."""
+        p = request.params
+        system = ParticleSystem([p["x0"]], [p["v0"]], p["g"], restitution=p["restitution"])
+        dt, samples = request.dt, set(request.sample_steps())
+        apexes, impacts = [], []
+        top, prev_vy = system.x[0, 1], system.v[0, 1]
+        ts, xs, vs = [0.0], [system.x[0].copy()], [system.v[0].copy()]
+        timer = StepTimer()
+        with timer:
+            for k in range(1, request.steps + 1):
+                before = system.bounces[0]
+                system.step(dt)
+                y, vy = system.x[0, 1], system.v[0, 1]
+                if system.bounces[0] != before:  # an impact in this step
+                    impacts.append(k * dt)
+                if prev_vy > 0 >= vy:  # rising → falling: the apex is the highest sample so far
+                    apexes.append(top)
+                top = y if system.bounces[0] != before else max(top, y)
+                prev_vy = vy
+                if k in samples:
+                    ts.append(k * dt)
+                    xs.append(system.x[0].copy())
+                    vs.append(system.v[0].copy())
+        values = {"apex_heights": apexes[: p["n_apex"]], "impact_times": impacts[: p["n_apex"]],
+                  "final_position": system.x[0].tolist(), "final_velocity": system.v[0].tolist()}
+        return self.result(request, values, trajectory={"t": ts, "position": xs, "velocity": vs},
+                           wall_s=timer.wall_s, steps=request.steps)
+
+    # -- rigid bodies ------------------------------------------------------------------------
+    def run_rigid_body_2d(self, request: Request) -> Result:
+        p = request.params
+        craft = Hovercraft(mass=p["mass"], inertia=p["inertia"], x=p["x0"], v=p["v0"],
+                           angle=p["angle0"], omega=p["omega0"], drag=p["kd"],
+                           applied_torque=p["applied_torque"])
+        dt, samples = request.dt, set(request.sample_steps())
+        traj = {"t": [0.0], "position": [vec3(craft.x)], "velocity": [vec3(craft.v)],
+                "angle": [craft.angle], "angular_velocity": [craft.omega]}
+        schedule = p["schedule"]
+        timer = StepTimer()
+        with timer:
+            for k in range(request.steps):
+                on = engines_on_at(schedule, k * dt)
+                craft.on = {name: (name in on) for name, _, _ in craft.engines}
+                craft.simulate(dt)
+                if k + 1 in samples:
+                    traj["t"].append((k + 1) * dt)
+                    traj["position"].append(vec3(craft.x))
+                    traj["velocity"].append(vec3(craft.v))
+                    traj["angle"].append(craft.angle)
+                    traj["angular_velocity"].append(craft.omega)
+        values = {"final_position": vec3(craft.x), "final_velocity": vec3(craft.v),
+                  "final_angle": craft.angle, "final_angular_velocity": craft.omega}
+        return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
+
+    def run_rigid_body_3d(self, request: Request) -> Result:
+        p = request.params
+        body = RigidBody3D(p["inertia_diagonal"], p["omega0"])
+        dt, samples = request.dt, set(request.sample_steps())
+        traj = {"t": [0.0], "omega_body": [body.w.copy()], "quaternion": [quaternion_from_matrix(body.R)]}
+        timer = StepTimer()
+        with timer:
+            for k in range(1, request.steps + 1):
+                body.step(dt)
+                if k in samples:
+                    traj["t"].append(k * dt)
+                    traj["omega_body"].append(body.w.copy())
+                    traj["quaternion"].append(quaternion_from_matrix(body.R))
+        values = {"final_angular_velocity": body.w.tolist(),
+                  "final_quaternion": quaternion_from_matrix(body.R).tolist()}
+        return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
+
+    # -- static models ----------------------------------------------------------------------
+    def run_inertia(self, request: Request) -> Result:
+        p = request.params
+        dims = {k: p[k] for k in ("radius", "length", "size") if k in p}
+        values = {"inertia_diagonal": inertia.formula(p["shape"], p["mass"], dims).tolist()}
+        return self.result(request, values)
+
+    def run_center_of_mass(self, request: Request) -> Result:
+        p = request.params
+        values = {"center_of_mass": mass.center_of_mass(p["positions"], p["masses"]).tolist(),
+                  "total_mass": mass.total_mass(p["masses"])}
+        return self.result(request, values)
+
+    def run_newton(self, request: Request) -> Result:
+        p = request.params
+        values = {
+            "net_force": newton.net_force(p["forces"]).tolist(),
+            "acceleration": newton.acceleration(p["forces"], p["mass"]).tolist(),
+            "linear_momentum": newton.linear_momentum(p["mass"], p["velocity"]).tolist(),
+            "torque": newton.torque(p["application_points"], p["forces"]).tolist(),
+            "angular_momentum": newton.angular_momentum(p["particle_positions"], p["particle_masses"],
+                                                        p["particle_velocities"]).tolist(),
+        }
+        return self.result(request, values)
+
+    def run_time_dilation(self, request: Request) -> Result:
+        p = request.params
+        values = {"dilated_interval": dilation.dilated_interval(p["interval"], p["v"]),
+                  "dilation_excess": dilation.dilation_excess(p["interval"], p["v"])}
+        return self.result(request, values)
+
+    def run_light_clock(self, request: Request) -> Result:
+        p = request.params
+        trace = light_clock.simulate(p["mirror_distance"], p["v"], ticks=p["ticks"])
+        values = {"dilated_interval": trace.tick_period_earth_s, "proper_interval": trace.tick_period_ship_s,
+                  "photon_speed_error": trace.max_photon_speed_error, "mirror_miss": trace.max_mirror_miss_m}
+        return self.result(request, values)
+
+    def run_stopwatch(self, request: Request) -> Result:
+        return self.result(request, stopwatch.replay(request.params["events"]))
+
+
+__all__ = ["ReferenceEngine", "kinematics"]

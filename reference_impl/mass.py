@@ -1,0 +1,53 @@
+"""Mass and centre of mass (slides §1.1).
+
+m = ∫ρ dV;  c = Σ cᵢ mᵢ / Σ mᵢ  (discrete);  c = ∫ x ρ dV / ∫ ρ dV  (continuous).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .shapes import Shape
+
+
+def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.float64]:
+    """c = Σ mᵢ xᵢ / Σ mᵢ, m.  ``positions_m`` is (n, d), ``masses_kg`` is (n,), all masses > 0."""
+    x = np.asarray(positions_m, dtype=float)
+    m = np.asarray(masses_kg, dtype=float)
+    if x.ndim != 2 or m.shape != (x.shape[0],):
+        raise ValueError(f"positions must be (n, d) and masses (n,), got {x.shape} and {m.shape}")
+    if np.any(m <= 0):
+        raise ValueError("every mass must be positive (kg)")
+    return (m[:, None] * x).sum(axis=0) / m.sum()
+
+
+def total_mass(masses_kg: ArrayLike) -> float:
+    """m = Σ mᵢ, kg."""
+    return float(np.sum(masses_kg))
+
+
+DensityFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
+
+
+def mass_integral(shape: Shape, density: DensityFn | float, n: int = 64) -> float:
+    """m = ∫ρ dV over ``shape`` (kg), by the midpoint rule on an n³ grid of its bounding box."""
+    pts, w = shape.quadrature(n)
+    rho = _density(density, pts)
+    return float(np.sum(rho * w))
+
+
+def center_of_mass_continuous(shape: Shape, density: DensityFn | float, n: int = 64) -> NDArray[np.float64]:
+    """c = ∫ x ρ dV / ∫ ρ dV (m), midpoint rule on the shape's n³ grid (error O(h²) inside, O(h) at a
+    curved boundary)."""
+    pts, w = shape.quadrature(n)
+    rho = _density(density, pts) * w
+    return (rho[:, None] * pts).sum(axis=0) / rho.sum()
+
+
+def _density(density: DensityFn | float, pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    if callable(density):
+        return np.asarray(density(pts), dtype=float)
+    return np.full(len(pts), float(density))

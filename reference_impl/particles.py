@@ -1,0 +1,72 @@
+"""Particles integrated with the slides' semi-implicit Euler (§1.3), with the slides' ground bounce.
+
+Each step:  v ← v + a dt;  x ← x + v dt  (the new velocity moves the position).
+Bounce on y = 0 (``CParticle::simulate``): if y < 0 then y ← −e y and, if v_y < 0, v_y ← −e v_y
+(e = 0.9 on the slides).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+class ParticleSystem:
+    """n particles of equal mass under a uniform acceleration; arrays are (n, 3), SI units.
+
+    ``restitution=None`` means no ground.  Vectorised: one step costs a few numpy operations on
+    (n, 3) arrays whatever n is.
+    """
+
+    def __init__(self, positions_m: ArrayLike, velocities_m_s: ArrayLike, gravity_m_s2: ArrayLike,
+                 restitution: float | None = None) -> None:
+        self.x = np.array(positions_m, dtype=float).reshape(-1, 3)
+        self.v = np.array(velocities_m_s, dtype=float).reshape(-1, 3)
+        if self.x.shape != self.v.shape:
+            raise ValueError(f"positions {self.x.shape} and velocities {self.v.shape} differ in shape")
+        self.g = np.asarray(gravity_m_s2, dtype=float).reshape(3)
+        self.restitution = restitution
+        self.bounces = np.zeros(len(self.x), dtype=int)
+
+    def step(self, dt: float) -> None:
+        """One semi-implicit Euler step of dt seconds, then the slides' bounce."""
+        self.v += self.g * dt
+        self.x += self.v * dt
+        if self.restitution is not None:
+            self._bounce()
+
+    def step_many(self, dt: float, n: int) -> None:
+        """n steps of dt seconds; the hot loop of the models without a ground is in place."""
+        if self.restitution is not None:
+            for _ in range(n):
+                self.step(dt)
+            return
+        v, x, gdt = self.v, self.x, self.g * dt
+        for _ in range(n):
+            v += gdt
+            x += v * dt
+
+    def _bounce(self) -> None:
+        e = self.restitution
+        below = self.x[:, 1] < 0
+        if below.any():
+            self.x[below, 1] *= -e
+            falling = below & (self.v[:, 1] < 0)
+            self.v[falling, 1] *= -e
+            self.bounces += falling
+
+
+class Particle(ParticleSystem):
+    """One particle: the slides' ``CParticle`` (position and velocity as 3-vectors)."""
+
+    def __init__(self, position_m: ArrayLike, velocity_m_s: ArrayLike, gravity_m_s2: ArrayLike,
+                 restitution: float | None = None) -> None:
+        super().__init__([position_m], [velocity_m_s], gravity_m_s2, restitution)
+
+    @property
+    def position(self) -> NDArray[np.float64]:
+        return self.x[0]
+
+    @property
+    def velocity(self) -> NDArray[np.float64]:
+        return self.v[0]
