@@ -1,0 +1,97 @@
+"""Where independent work runs: in this process, in local processes, or on a Dask cluster.
+
+The report's sweeps and the grader's batches both go through :func:`run_all`, so one option picks
+the executor everywhere:
+
+- ``serial`` — in this process (debugging, tests);
+- ``process`` — a local process pool of ``workers`` processes (default: all cores);
+- ``dask://HOST:PORT`` — an existing dask.distributed scheduler; each task is submitted as it is.
+
+Tasks are ``(key, fn, args)`` with ``fn`` a picklable top-level function.  Results are yielded as
+they complete, so a caller can write each one down before the next arrives; a task that raises
+yields the exception instead of a value, and the rest go on.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from typing import Any
+
+from .errors import PbmError
+
+Task = tuple[Any, Callable[..., Any], tuple]
+
+
+def default_workers() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+
+def parse_executor(spec: str) -> tuple[str, str | None]:
+    """('serial' | 'process' | 'dask', address or None); a bad spec is a PbmError."""
+    if spec in ("serial", "process"):
+        return spec, None
+    if spec.startswith("dask://"):
+        addr = spec.removeprefix("dask://")
+        host, _, port = addr.rpartition(":")
+        if not host or not port.isdigit():
+            raise PbmError(f"--executor dask://HOST:PORT needs a host and a port, got {spec!r}")
+        return "dask", f"tcp://{addr}"
+    raise PbmError(f"unknown executor {spec!r} (use serial, process or dask://HOST:PORT)")
+
+
+def run_all(tasks: Iterable[Task], executor: str = "process", workers: int | None = None,
+            max_pending: int | None = None) -> Iterator[tuple[Any, Any, BaseException | None]]:
+    """Run tasks and yield ``(key, value, error)`` as each completes (error is None on success)."""
+    kind, address = parse_executor(executor)
+    tasks = list(tasks)
+    if kind == "serial" or (kind == "process" and (workers or default_workers()) == 1) or len(tasks) <= 1:
+        for key, fn, args in tasks:
+            try:
+                yield key, fn(*args), None
+            except Exception as exc:  # noqa: BLE001 - reported to the caller, the batch goes on
+                yield key, None, exc
+        return
+    if kind == "dask":
+        yield from _run_dask(tasks, address)
+        return
+    n = workers or default_workers()
+    limit = max_pending or 4 * n
+    with ProcessPoolExecutor(max_workers=n) as pool:
+        pending: dict = {}
+        it = iter(tasks)
+        for key, fn, args in it:
+            pending[pool.submit(fn, *args)] = key
+            if len(pending) >= limit:
+                break
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                key = pending.pop(fut)
+                exc = fut.exception()
+                yield key, (None if exc else fut.result()), exc
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending[pool.submit(nxt[1], *nxt[2])] = nxt[0]
+
+
+def _run_dask(tasks: list[Task], address: str) -> Iterator[tuple[Any, Any, BaseException | None]]:
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError as exc:  # pragma: no cover - dask is a dependency
+        raise PbmError(f"the dask executor needs dask.distributed: {exc}") from None
+    try:
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise PbmError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    try:
+        futures = {client.submit(fn, *args, pure=False): key for key, fn, args in tasks}
+        for fut in as_completed(futures):
+            key = futures[fut]
+            if fut.status == "error":
+                yield key, None, fut.exception()
+            else:
+                yield key, fut.result(), None
+    finally:
+        client.close()
