@@ -152,11 +152,12 @@ def report_cmd(quick: bool, out_dir: str, engines: str | None, executor: str, wo
 
 @cli.command("bench")
 @click.option("--quick", is_flag=True, help="fewer repetitions")
-def bench_cmd(quick: bool) -> None:
+@click.option("--only", multiple=True, help="run only this benchmark module (repeatable)")
+def bench_cmd(quick: bool, only: tuple[str, ...]) -> None:
     """Benchmarks that print figures: adapter overhead, particle throughput, report time."""
     from benchmarks.run import main as bench_main
 
-    bench_main(quick=quick)
+    bench_main(quick=quick, only=list(only) or None)
 
 
 def _grade_entry() -> None:

@@ -29,7 +29,12 @@ def variants(name: str) -> list[str]:
 
 
 def get(name: str) -> Implementation:
-    """Instantiate the implementation called ``name`` (``engine`` or ``engine:variant``)."""
+    """Instantiate the implementation called ``name`` (``engine``, ``engine:variant``, or
+    ``student:PATH`` for a student's submission run through the grader's JSON protocol)."""
+    if name.startswith("student:"):
+        from grading.submission import SubmissionEngine
+
+        return SubmissionEngine(name.removeprefix("student:"))
     base, _, variant = name.partition(":")
     eps = available()
     if base not in eps:
