@@ -5,8 +5,10 @@ Two forms:
 - :func:`dilated_interval_naive` evaluates the slides' expression as written.  At v ≪ c, 1 − v²/c²
   rounds to 1 (v = 1 m/s gives v²/c² ≈ 1.1e-17 < ε/2), so Δt_e − Δt is lost entirely; near c the
   subtraction 1 − v²/c² cancels and loses up to half the digits.
-- :func:`dilated_interval` uses 1 − β² = (1 − β)(1 + β), β = v/c: 1 − β is exact for β ≥ ½
-  (Sterbenz) and well conditioned below, so γ is within a few ulps for every 0 ≤ v < c.
+- :func:`dilated_interval` uses 1 − β² = (c − v)(c + v) / c²: c − v is exact for v ≥ c/2
+  (Sterbenz) and well conditioned below, so γ is within a few ulps for every 0 ≤ v < c.  (Forming
+  β = v/c first would not do: its rounding error is amplified by β/(1 − β) in 1 − β, about 500 ulps
+  at v = 0.999c.)
   :func:`dilation_excess` gives Δt_e − Δt = Δt · β² / (s (1 + s)), s = √(1 − β²), with no
   cancellation, so it is meaningful when it is 1e-17 s.
 """
@@ -33,9 +35,9 @@ def dilated_interval_naive(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> f
 
 
 def sqrt_one_minus_beta2(v_m_s: float, c_m_s: float = C_M_S) -> float:
-    """s = √(1 − β²) computed as √((1 − β)(1 + β)), accurate to an ulp or two."""
-    b = _beta(v_m_s, c_m_s)
-    return math.sqrt((1.0 - b) * (1.0 + b))
+    """s = √(1 − β²) computed as √((c − v)(c + v)) / c, accurate to a few ulps."""
+    _beta(v_m_s, c_m_s)
+    return math.sqrt((c_m_s - v_m_s) * (c_m_s + v_m_s)) / c_m_s
 
 
 def lorentz_factor(v_m_s: float, c_m_s: float = C_M_S) -> float:
@@ -51,5 +53,5 @@ def dilated_interval(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
 def dilation_excess(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
     """Δt_e − Δt = Δt (γ − 1) = Δt β² / (s (1 + s)), without cancellation (s)."""
     b = _beta(v_m_s, c_m_s)
-    s = math.sqrt((1.0 - b) * (1.0 + b))
+    s = sqrt_one_minus_beta2(v_m_s, c_m_s)
     return dt_s * (b * b) / (s * (1.0 + s))

@@ -30,9 +30,9 @@ def simulate(mirror_distance_m: float, v_m_s: float, ticks: int = 10, c_m_s: flo
     """Trace ``ticks`` round trips of the photon in the Earth frame."""
     if not mirror_distance_m > 0:
         raise ValueError(f"mirror distance L must be > 0 m, got {mirror_distance_m!r}")
-    b = _beta(v_m_s, c_m_s)
+    _beta(v_m_s, c_m_s)
     L = mirror_distance_m
-    uy = c_m_s * math.sqrt((1.0 - b) * (1.0 + b))  # vertical speed in the Earth frame
+    uy = math.sqrt((c_m_s - v_m_s) * (c_m_s + v_m_s))  # vertical speed in the Earth frame, m/s
     ux = v_m_s
     t = x = y = 0.0
     direction = 1.0
