@@ -1,0 +1,135 @@
+"""Small helpers shared by the engine adapters (pymunk, PyBullet, MuJoCo).
+
+Kept small and stable on purpose; every adapter may import from here:
+
+- :data:`NOT_AN_ENGINE_MODEL` and :func:`not_an_engine_model`: the reason sentence for the lecture
+  models that are formulas or bookkeeping, not physics-engine simulations;
+- :func:`sample_gaps`: the number of steps between consecutive sample steps, so a stepping loop can
+  run ``for _ in range(gap): step()`` and read the state only at the samples;
+- :func:`warm_up`: step a throwaway copy of the scene before the timed run;
+- :class:`BounceTracker`: apex heights and impact times from the per-step height and vertical
+  velocity of a ball's lowest point;
+- :func:`y_up_to_z_up` / :func:`z_up_to_y_up`: the proper rotation between the scenarios' y-up world
+  and a z-up engine's world, (x, y, z) ↦ (x, −z, y) and back;
+- :func:`c_stdout_silenced`: send C-level stdout (fd 1) to /dev/null, for libraries that print
+  banners there (PyBullet), so ``pbm run --json`` stays one JSON document.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any, TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pbm.protocol import Request
+
+#: model → why an engine adapter does not run it (one sentence each)
+NOT_AN_ENGINE_MODEL: dict[str, str] = {
+    "time_dilation": "not a physics-engine model: time dilation is a formula, Δt/√(1 − v²/c²)",
+    "light_clock": "not a physics-engine model: the light clock is special-relativistic geometry",
+    "stopwatch": "not a physics-engine model: the StopWatch is clock bookkeeping",
+    "center_of_mass": "not a physics-engine model: the centre of mass is a weighted mean, Σcᵢmᵢ/Σmᵢ",
+    "newton": "not a physics-engine model: f_net, a, G, τ and H are sums and cross products",
+}
+
+
+def not_an_engine_model(model: str) -> str | None:
+    """The reason sentence if ``model`` is not something a physics engine simulates, else None."""
+    return NOT_AN_ENGINE_MODEL.get(model)
+
+
+def sample_gaps(request: Request) -> list[int]:
+    """Steps between consecutive sample steps: for samples 0, s, 2s, …, N it is [s, s, …, N − ks]."""
+    samples = request.sample_steps()
+    return [b - a for a, b in zip(samples[:-1], samples[1:])]
+
+
+W = TypeVar("W")
+
+#: steps of the throwaway warm-up run (enough to touch every code path of a step once)
+WARM_UP_STEPS = 20
+
+
+def warm_up(build: Callable[[], W], step: Callable[[W], Any], steps: int = WARM_UP_STEPS,
+            close: Callable[[W], Any] | None = None) -> None:
+    """Build a throwaway copy of the scene and step it ``steps`` times, untimed, then discard it.
+
+    The timed run then starts on a fresh scene, so warming up changes no number in the result
+    (two fresh identical runs are bitwise equal in every engine used here).
+    """
+    world = build()
+    try:
+        for _ in range(steps):
+            step(world)
+    finally:
+        if close is not None:
+            close(world)
+
+
+class BounceTracker:
+    """Apex heights (m) and impact times (s) of a bouncing ball, fed one step at a time.
+
+    An impact is a step in which the vertical velocity turns from negative to positive; an apex is
+    the highest height since the last impact, recorded at the step in which the velocity turns from
+    positive to non-positive (the current height is included, so engines that move the position
+    before updating the velocity are read correctly too).  Only apexes after the first impact count
+    ("the first n_apex after the drop", docs/architecture.md).
+    """
+
+    def __init__(self, height0_m: float, vy0_m_s: float) -> None:
+        self.apex_heights: list[float] = []
+        self.impact_times: list[float] = []
+        self._top = height0_m
+        self._prev_vy = vy0_m_s
+
+    def update(self, t_s: float, height_m: float, vy_m_s: float) -> None:
+        prev = self._prev_vy
+        if prev < 0 < vy_m_s:
+            self.impact_times.append(t_s)
+            self._top = height_m
+        else:
+            self._top = max(self._top, height_m)
+            if prev > 0 >= vy_m_s and self.impact_times:
+                self.apex_heights.append(self._top)
+        self._prev_vy = vy_m_s
+
+
+#: rotation taking the scenarios' y-up world to a z-up engine world: (x, y, z) ↦ (x, −z, y)
+Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+
+
+def y_up_to_z_up(v: ArrayLike) -> list[float]:
+    """A scenario vector (y up) in a z-up engine's world: (x, y, z) ↦ (x, −z, y)."""
+    x, y, z = (float(c) for c in v)
+    return [x, -z, y]
+
+
+def z_up_to_y_up(v: ArrayLike) -> list[float]:
+    """A z-up engine's vector in the scenario's world (y up): (X, Y, Z) ↦ (X, Z, −Y)."""
+    x, y, z = (float(c) for c in v)
+    return [x, z, -y]
+
+
+@contextmanager
+def c_stdout_silenced() -> Iterator[None]:
+    """Redirect file descriptor 1 to /dev/null inside the block, flushing C's stdio buffers first and
+    last so that nothing printed by C code inside the block reaches the real stdout later."""
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    libc.fflush(None)
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        libc.fflush(None)
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
