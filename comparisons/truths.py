@@ -460,3 +460,4 @@ def stopwatch(req: Request) -> Truth:
     return Truth(values={"frame_dt_us": dts, "total_elapsed_us": totals, "elapsed_us": elapsed},
                  tolerances={"stopwatch_error_max": Tolerance(
                      1e-3, "clock readings are exact to 1e-9 s in double precision near 1e4 s; 1 ns = 1e-3 µs")})
+from . import hard_truths  # noqa: E402,F401  (registers the hard-case truths)
