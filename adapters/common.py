@@ -11,8 +11,9 @@ Kept small and stable on purpose; every adapter may import from here:
   velocity of a ball's lowest point;
 - :func:`y_up_to_z_up` / :func:`z_up_to_y_up`: the proper rotation between the scenarios' y-up world
   and a z-up engine's world, (x, y, z) ↦ (x, −z, y) and back;
-- :func:`c_stdout_silenced`: send C-level stdout (fd 1) to /dev/null, for libraries that print
-  banners there (PyBullet), so ``pbm run --json`` stays one JSON document.
+- :func:`c_output_silenced` (and :func:`c_stdout_silenced`): send C-level output on file descriptors
+  1 and/or 2 to /dev/null, for libraries that print banners there (PyBullet writes its build-time
+  banner on fd 2), so ``pbm run`` prints only the harness's output.
 """
 
 from __future__ import annotations
@@ -117,19 +118,28 @@ def z_up_to_y_up(v: ArrayLike) -> list[float]:
 
 
 @contextmanager
-def c_stdout_silenced() -> Iterator[None]:
-    """Redirect file descriptor 1 to /dev/null inside the block, flushing C's stdio buffers first and
-    last so that nothing printed by C code inside the block reaches the real stdout later."""
+def c_output_silenced(*fds: int) -> Iterator[None]:
+    """Redirect the file descriptors ``fds`` (default: 1, stdout) to /dev/null inside the block, flushing
+    Python's and C's stdio buffers first and last so nothing printed inside reaches the real stream."""
+    fds = fds or (1,)
     libc = ctypes.CDLL(None)
     sys.stdout.flush()
+    sys.stderr.flush()
     libc.fflush(None)
-    saved = os.dup(1)
+    saved = [os.dup(fd) for fd in fds]
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
-        os.dup2(devnull, 1)
+        for fd in fds:
+            os.dup2(devnull, fd)
         yield
     finally:
         libc.fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in zip(fds, saved):
+            os.dup2(copy, fd)
+            os.close(copy)
         os.close(devnull)
+
+
+def c_stdout_silenced() -> Any:
+    """:func:`c_output_silenced` on fd 1 (C-level stdout) only."""
+    return c_output_silenced(1)
