@@ -62,6 +62,9 @@ adapter adds one Python call per sample, not per step.
 from __future__ import annotations
 
 import math
+from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import mujoco
@@ -208,7 +211,21 @@ def _warm_up(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> None:
     scratch.qvel[:] = data.qvel
     scratch.ctrl[:] = data.ctrl
     scratch.qfrc_applied[:] = data.qfrc_applied
-    _step(model, scratch, min(WARM_UP_STEPS, steps))
+    with mujoco_warnings():  # the timed run repeats these steps and reports its own warnings
+        _step(model, scratch, min(WARM_UP_STEPS, steps))
+
+
+@contextmanager
+def mujoco_warnings() -> Iterator[list[str]]:
+    """Collect MuJoCo's warnings (e.g. "Nan, Inf or huge value in QACC") raised inside the block instead
+    of letting MuJoCo print them to stdout and append them to MUJOCO_LOG.TXT in the working directory."""
+    caught: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda msg: caught.append(" ".join(str(msg).split())))
+    try:
+        yield caught
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 def _y_up(v: Any) -> list[float]:
@@ -227,6 +244,14 @@ class MujocoEngine(Implementation):
     def version(self) -> str:
         return f"mujoco {mujoco.__version__}"
 
+    def run(self, request: Request) -> Result:
+        """Run the model; MuJoCo's warnings (a diverging run) become notes of the result."""
+        with mujoco_warnings() as caught:
+            result = super().run(request)
+        for msg, n in Counter(caught).items():
+            result.notes.append(f"MuJoCo warned: {msg}" + (f" ({n} times)" if n > 1 else ""))
+        return result
+
     def supports(self, model: str, scenario: str | None = None) -> str | None:
         why = not_an_engine_model(model)
         if why is not None:
@@ -239,7 +264,7 @@ class MujocoEngine(Implementation):
 
     # -- scene pieces ------------------------------------------------------------------------
     def _option(self, dt: float, gravity: list[float], flags: str) -> str:
-        flag = f"<flag {flags}/>" if flags else ""
+        flag = f'<flag autoreset="disable" {flags}/>'
         return (f'<option timestep="{num(dt)}" integrator="{self.integrator}" gravity="{nums(gravity)}">'
                 f"{flag}</option>")
 
@@ -250,6 +275,8 @@ class MujocoEngine(Implementation):
             "option.integrator": Setting(self.integrator, "Euler",
                                          "the variant" if self.variant else "MuJoCo's default (semi-implicit Euler)"),
             "option.gravity": Setting(gravity, DEFAULT_GRAVITY, gravity_why),
+            "flag.autoreset": Setting("disable", "enable", "a diverging run keeps its non-finite numbers (and"
+                                                           " says so) instead of restarting from the initial state"),
         }
         if not contact:
             cfg["flag.contact"] = Setting("disable", "enable", "nothing touches: no collision detection at all")
