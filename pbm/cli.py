@@ -51,19 +51,24 @@ def list_cmd(as_json: bool, matrix: bool) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    engines = sorted({e for row in cells.values() for e in row})
-    table = Table(title="pbm scenarios", show_lines=False)
-    table.add_column("scenario", style="bold")
-    table.add_column("§")
-    table.add_column("checks", ratio=3)
-    for e in engines:
-        table.add_column(e, justify="center")
+    con = Console(width=None if sys.stdout.isatty() else 120)
+    table = Table(title="scenarios", show_lines=False)
+    table.add_column("scenario", style="bold", no_wrap=True)
+    table.add_column("§", no_wrap=True)
+    table.add_column("what it checks")
     for s in scenarios.values():
-        marks = ["✓" if cells[s.name][e] is None else "·" for e in engines]
-        table.add_row(s.name, s.lecture.split()[0], s.checks, *marks)
-    Console(width=200 if not sys.stdout.isatty() else None).print(table)
-    if engines:
-        click.echo("✓ runs, · cannot run (`pbm list --json` says why)")
+        table.add_row(s.name, s.lecture.split()[0], s.checks)
+    con.print(table)
+    if not cells:
+        return
+    engines = list(next(iter(cells.values())))
+    matrix = Table(title="scenario × engine (✓ runs, · cannot: `pbm list --json` says why)")
+    matrix.add_column("scenario", style="bold", no_wrap=True)
+    for e in engines:
+        matrix.add_column(e.replace(":", "\n"), justify="center")
+    for s in scenarios.values():
+        matrix.add_row(s.name, *["✓" if cells[s.name][e] is None else "·" for e in engines])
+    con.print(matrix)
 
 
 def _format(x: Any) -> str:

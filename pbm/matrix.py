@@ -9,12 +9,14 @@ from .scenario import Scenario
 
 
 def engine_labels() -> list[str]:
-    """Every registered engine and each of its variants, e.g. mujoco, mujoco:rk4, …"""
+    """Every registered engine and each of its variants, e.g. mujoco, mujoco:rk4, … (a variant that an
+    engine names as its ``DEFAULT_VARIANT`` is the plain name and is not listed twice)."""
     out = []
     for name in sorted(registry.available()):
         out.append(name)
         try:
-            out.extend(f"{name}:{v}" for v in registry.variants(name) if v != "default")
+            default = getattr(registry.available()[name].load(), "DEFAULT_VARIANT", None)
+            out.extend(f"{name}:{v}" for v in registry.variants(name) if v != default)
         except Exception:  # an engine that fails to import is listed, and says so in each cell
             pass
     return out
