@@ -4,6 +4,7 @@ Kept small and stable on purpose; every adapter may import from here:
 
 - :data:`NOT_AN_ENGINE_MODEL` and :func:`not_an_engine_model`: the reason sentence for the lecture
   models that are formulas or bookkeeping, not physics-engine simulations;
+- :func:`check_schedule`: a hovercraft schedule naming an engine that does not exist is bad input;
 - :func:`sample_gaps`: the number of steps between consecutive sample steps, so a stepping loop can
   run ``for _ in range(gap): step()`` and read the state only at the samples;
 - :func:`warm_up`: step a throwaway copy of the scene before the timed run;
@@ -28,6 +29,7 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pbm.errors import ScenarioError
 from pbm.protocol import Request
 
 #: model → why an engine adapter does not run it (one sentence each)
@@ -43,6 +45,14 @@ NOT_AN_ENGINE_MODEL: dict[str, str] = {
 def not_an_engine_model(model: str) -> str | None:
     """The reason sentence if ``model`` is not something a physics engine simulates, else None."""
     return NOT_AN_ENGINE_MODEL.get(model)
+
+
+def check_schedule(schedule: list[dict[str, Any]], engine_names: list[str]) -> None:
+    """Raise :class:`~pbm.errors.ScenarioError` (one line) if a segment names an unknown engine."""
+    for seg in schedule:
+        for name in seg.get("engines", []):
+            if name not in engine_names:
+                raise ScenarioError(f"unknown hovercraft engine {name!r} (engines: {', '.join(engine_names)})")
 
 
 def sample_gaps(request: Request) -> list[int]:

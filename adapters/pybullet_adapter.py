@@ -30,8 +30,8 @@ import numpy as np
 from pbm.protocol import Implementation, Request, Result, Setting, StepTimer, Unsupported
 from reference_impl.rigid2d import SLIDES_ENGINES, engines_on_at
 
-from .common import BounceTracker, c_output_silenced, not_an_engine_model, sample_gaps, warm_up, y_up_to_z_up, \
-    z_up_to_y_up
+from .common import (BounceTracker, c_output_silenced, check_schedule, not_an_engine_model, sample_gaps, warm_up,
+                     y_up_to_z_up, z_up_to_y_up)
 
 with c_output_silenced(1, 2):
     import pybullet as pb
@@ -284,6 +284,7 @@ class PyBulletEngine(Implementation):
         p = request.params
         dt, kd = request.dt, float(p["kd"])
         schedule = p["schedule"]
+        check_schedule(schedule, [name for name, _, _ in SLIDES_ENGINES])
         local = [(name, y_up_to_z_up([*f, 0.0]), y_up_to_z_up([*r, 0.0])) for name, r, f in SLIDES_ENGINES]
         axis = y_up_to_z_up([0.0, 0.0, 1.0])  # the scenario's plane normal, PyBullet's −y
         tau0 = [float(p["applied_torque"]) * a for a in axis]

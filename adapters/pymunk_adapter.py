@@ -25,7 +25,7 @@ import pymunk
 from pbm.protocol import Implementation, Request, Result, Setting, StepTimer, Unsupported
 from reference_impl.rigid2d import SLIDES_ENGINES, engines_on_at
 
-from .common import BounceTracker, not_an_engine_model, sample_gaps, warm_up
+from .common import BounceTracker, check_schedule, not_an_engine_model, sample_gaps, warm_up
 
 #: models pymunk cannot run, and why
 PLANAR_ONLY: dict[str, str] = {
@@ -131,8 +131,9 @@ class PymunkEngine(Implementation):
                            notes=[self._integrator_note()], wall_s=timer.wall_s, steps=request.steps)
 
     def run_bouncing_ball(self, request: Request) -> Result:
-        """A circle of the scenario's radius (elasticity e) dropped on a static segment along y = 0
-        (elasticity 1.0: pymunk multiplies the two, so the pair's coefficient is e)."""
+        """A circle of the scenario's radius (elasticity e) dropped on the ground y = 0, a static box whose
+        top face is y = 0 and which is as deep as it is wide — a half-space, like PyBullet's plane — with
+        elasticity 1.0 (pymunk multiplies the two, so the pair's coefficient is e)."""
         p = request.params
         planar(p, "x0", "v0", "g")
         dt, r, e = request.dt, float(p["radius"]), float(p["restitution"])
@@ -141,7 +142,7 @@ class PymunkEngine(Implementation):
         def build() -> tuple[pymunk.Space, pymunk.Body]:
             space = pymunk.Space()
             space.gravity = (p["g"][0], p["g"][1])
-            ground = pymunk.Segment(space.static_body, (-reach, 0.0), (reach, 0.0), 0.0)
+            ground = pymunk.Poly(space.static_body, [(-reach, -reach), (reach, -reach), (reach, 0.0), (-reach, 0.0)])
             ground.elasticity = 1.0
             body = pymunk.Body(1.0, pymunk.moment_for_circle(1.0, 0.0, r))
             body.position = (p["x0"][0], p["x0"][1] + r)  # x0 is the lowest point; the body is its centre
@@ -178,8 +179,9 @@ class PymunkEngine(Implementation):
             "ground.elasticity": Setting(1.0, 0.0, "pymunk multiplies the two shapes' elasticities: ball e × ground 1 = e"),
         }
         notes = [self._integrator_note(),
-                 f"heights are of the ball's lowest point (centre − radius {r:g} m); the ground is a static"
-                 " segment of radius 0 on y = 0",
+                 f"heights are of the ball's lowest point (centre − radius {r:g} m); the ground is a static box"
+                 " with its top face on y = 0, as deep as it is wide (a half-space: a zero-thickness segment lets"
+                 " a fast ball pass through it within one step)",
                  "collision_slop (0.1, pymunk's default) and collision_bias left as they are: contact position"
                  " correction in Chipmunk uses a separate bias velocity, which adds no energy to the bounce"]
         return self.result(request, values, trajectory=traj, config=config, notes=notes,
@@ -193,6 +195,7 @@ class PymunkEngine(Implementation):
         p = request.params
         dt, kd, tau0 = request.dt, float(p["kd"]), float(p["applied_torque"])
         schedule = p["schedule"]
+        check_schedule(schedule, [name for name, _, _ in SLIDES_ENGINES])
 
         def build() -> tuple[pymunk.Space, pymunk.Body]:
             space = pymunk.Space()
