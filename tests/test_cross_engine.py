@@ -34,9 +34,9 @@ def _engine_or_skip(name: str):
         pytest.skip(f"{name} adapter not importable: {type(exc).__name__}: {exc}")
 
 
-def _record(scenario: str, engine: str) -> dict:
+def _record(scenario: str, engine: str, overrides: dict | None = None) -> dict:
     _engine_or_skip(engine)
-    rec = run_case(scenario, engine)
+    rec = run_case(scenario, engine, overrides=overrides)
     assert rec["status"] == "ok", rec.get("reason")
     return rec
 
@@ -92,6 +92,7 @@ def test_mujoco_euler_and_pybullet_agree_beyond_free_fall(scenario, keys):
 
 
 def test_explosion_agrees_particle_by_particle():
-    mj, pb = _record("particle_explosion", "mujoco"), _record("particle_explosion", "pybullet")
+    few = {"n": 100}  # PyBullet builds bodies slowly; 100 are as telling as 1000
+    mj, pb = _record("particle_explosion", "mujoco", few), _record("particle_explosion", "pybullet", few)
     diff = np.asarray(mj["values"]["final_positions"]) - np.asarray(pb["values"]["final_positions"])
     assert np.abs(diff).max() <= AGREE
