@@ -1,0 +1,185 @@
+"""Grade many submissions: in parallel, resumably, writing every result as soon as it is known.
+
+Output folder::
+
+    OUT/results.json                    Gradescope results of the batch (see :func:`batch_results`)
+    OUT/gradebook.csv                   one row per submission, one column per model, total
+    OUT/index.html                      the gradebook as a page, linking every feedback page
+    OUT/submissions/ID/feedback.html    the student's page
+    OUT/submissions/ID/results.json     that submission's Gradescope results.json
+    OUT/submissions/ID/result.json      the full report (with the fingerprint used to resume)
+
+A submission whose ``result.json`` carries the same fingerprint (its files, the rubric, the grader's
+version) is not graded again.  The batch files are rewritten after every submission, so an
+interrupted batch leaves consistent outputs for what is done.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pbm.errors import PbmError
+from pbm.executor import run_all
+
+from . import gradebook, gradescope
+from .grade import failed_report, grade_submission, submission_fingerprint
+from .plan import Plan
+from .submission import locate
+
+
+def submission_ids(paths: list[str]) -> list[str]:
+    """Short unique names: the file or folder name, with parent folders added until unique."""
+    parts = [Path(os.path.abspath(p)).parts for p in paths]
+    depth = [1] * len(paths)
+    while True:
+        names = ["-".join(pp[-d:]).removesuffix(".py") for pp, d in zip(parts, depth)]
+        dup = {n for n in names if names.count(n) > 1}
+        if not dup:
+            return [n.replace(os.sep, "-").replace(" ", "_") for n in names]
+        grown = False
+        for i, n in enumerate(names):
+            if n in dup and depth[i] < len(parts[i]):
+                depth[i] += 1
+                grown = True
+        if not grown:
+            return [f"{n}-{i}" for i, n in enumerate(names)]
+
+
+def _write(path: Path, text: str) -> None:
+    """Write atomically (a reader never sees half a file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(text)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
+
+
+def grade_task(path: str, sub_id: str, plan: Plan) -> dict[str, Any]:
+    """Worker entry point (top level, picklable)."""
+    return grade_submission(path, sub_id, plan, html=True)
+
+
+@dataclass
+class BatchSummary:
+    out_dir: Path
+    reports: list[dict[str, Any]]
+    graded: int
+    reused: int
+
+
+def batch_results(reports: list[dict[str, Any]], plan: Plan) -> dict[str, Any]:
+    """One submission: its Gradescope object itself.  Several: ``{"submissions": [{id, path, …}]}``,
+    each entry a Gradescope object with the submission's id and path added."""
+    objs = [gradescope.results_json(r, plan.rubric) for r in reports]
+    if len(objs) == 1:
+        return objs[0]
+    return {"submissions": [{"id": r["id"], "path": r["path"], **o} for r, o in zip(reports, objs)]}
+
+
+def _index_html(reports: list[dict[str, Any]], plan: Plan) -> str:
+    import html as h
+
+    from reports.theme import page
+
+    models = gradebook.model_order(plan.rubric)
+    head = "".join(f"<th class='num'>{h.escape(m)}</th>" for m in models)
+    rows = []
+    for r in reports:
+        per = {m: 0.0 for m in models}
+        for c in r["cases"]:
+            per[c["model"]] += c["score"]
+        cells = "".join(f"<td class='num'>{per[m]:.2f}</td>" for m in models)
+        status = "ok" if not r.get("error") else h.escape(str(r["error"])[:100])
+        rows.append(f"<tr><td><a href='submissions/{h.escape(r['id'])}/feedback.html'>{h.escape(r['id'])}</a></td>"
+                    f"<td>{status}</td>{cells}<td class='num'>{r['score']:.2f}</td></tr>")
+    body = (f"<h1>Gradebook</h1><p class='note'>{h.escape(plan.rubric.title)}; maximum {plan.rubric.max_score():g}"
+            f" points.</p><table class='sortable'><thead><tr><th>submission</th><th>status</th>{head}"
+            f"<th class='num'>total</th></tr></thead><tbody>{''.join(rows)}</tbody></table>")
+    return page("Gradebook", body)
+
+
+def _load_done(out: Path, sub_id: str, fp: str) -> dict[str, Any] | None:
+    f = out / "submissions" / sub_id / "result.json"
+    try:
+        rep = json.loads(f.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return None
+    if rep.get("fingerprint") == fp and rep.get("complete") and (f.parent / "feedback.html").is_file():
+        return rep
+    return None
+
+
+def grade_batch(paths: list[str], plan: Plan, out_dir: str | Path, executor: str = "process",
+                workers: int | None = None, regrade: bool = False,
+                on_done: Callable[[dict[str, Any], bool], None] | None = None) -> BatchSummary:
+    """Grade ``paths`` (validated first: a missing path is a PbmError before anything runs)."""
+    for p in paths:
+        locate(p)
+    out = Path(out_dir)
+    for p in paths:
+        if Path(os.path.abspath(out)).is_relative_to(Path(os.path.abspath(p))) and Path(p).is_dir():
+            raise PbmError(f"--out {out} lies inside the submission {p}; choose another folder")
+    out.mkdir(parents=True, exist_ok=True)
+    ids = submission_ids(paths)
+    order = {i: k for k, i in enumerate(ids)}
+    done: dict[str, dict[str, Any]] = {}
+    todo = []
+    for path, sub_id in zip(paths, ids):
+        fp = submission_fingerprint(path, plan)
+        prev = None if regrade else _load_done(out, sub_id, fp)
+        if prev is not None:
+            done[sub_id] = prev
+            if on_done:
+                on_done(prev, True)
+        else:
+            todo.append((sub_id, grade_task, (os.path.abspath(path), sub_id, plan)))
+    display = dict(zip(ids, paths))
+
+    def flush() -> None:
+        reports = [done[i] for i in sorted(done, key=order.__getitem__)]
+        _write(out / "gradebook.csv", gradebook.csv_text(reports, plan.rubric))
+        _write(out / "results.json", json.dumps(batch_results(reports, plan), indent=1))
+        _write(out / "index.html", _index_html(reports, plan))
+
+    if done:
+        flush()
+    graded = 0
+    for sub_id, value, error in run_all(todo, executor=executor, workers=workers):
+        if error is not None:
+            if isinstance(error, PbmError) and "Dask scheduler" in str(error):
+                raise error
+            report = failed_report(display[sub_id], sub_id, plan,
+                                   f"the grader failed on this submission: {type(error).__name__}: {error}")
+            report["complete"] = False
+            report["traceback"] = "".join(traceback.format_exception(error))[-4000:]
+            page = None
+        else:
+            report = value
+            report["path"] = display[sub_id]
+            report["complete"] = True
+            page = report.pop("html", None)
+        sub_dir = out / "submissions" / sub_id
+        if page is None:
+            from .feedback import render
+
+            page = render(report, plan)
+        _write(sub_dir / "feedback.html", page)
+        _write(sub_dir / "results.json", json.dumps(gradescope.results_json(report, plan.rubric), indent=1))
+        _write(sub_dir / "result.json", json.dumps(report, indent=1, default=str))
+        done[sub_id] = report
+        graded += 1
+        flush()
+        if on_done:
+            on_done(report, False)
+    reports = [done[i] for i in sorted(done, key=order.__getitem__)]
+    if not reports:
+        flush()
+    return BatchSummary(out, reports, graded, len(paths) - graded)

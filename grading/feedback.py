@@ -1,0 +1,156 @@
+"""The per-submission feedback page: self-contained HTML in the report's style (:mod:`reports.theme`).
+
+For every visible case: the checks with the student's value, the bound and the credit; the fidelity
+verdict; for trajectories the error signature ("has the sign and order of explicit Euler"), the first
+quantity that goes wrong, a plot of theirs against the truth, and the command that reproduces the case.
+Hidden cases show their score and what went wrong, never their parameters.
+"""
+
+from __future__ import annotations
+
+import shlex
+from collections import defaultdict
+from typing import Any
+
+import jinja2
+
+from reports.theme import page
+
+from . import plots
+from .plan import Plan, PlannedCase
+from .signature import SERIES_BOUNDS
+
+TEMPLATE = jinja2.Environment(autoescape=True, trim_blocks=True, lstrip_blocks=True).from_string("""
+<h1>Feedback: {{ r.id }}</h1>
+<div class="summary">
+  <p><strong>Score {{ "%.2f"|format(r.score) }} / {{ "%g"|format(r.max_score) }}</strong>
+  ({{ "%.0f"|format(100 * r.score / r.max_score if r.max_score else 0) }} %) on the rubric “{{ r.rubric }}”.</p>
+  <ul>
+    <li>submission: <code>{{ r.path }}</code> ({{ kind }}{% if r.execution_time %}, graded in {{ "%.2f"|format(r.execution_time) }} s{% endif %})</li>
+    <li>each check earns full credit within its bound, partial credit down to zero at {{ "%g"|format(multiple) }} × the bound;
+        time-stepped cases also score fidelity to the lecture's semi-implicit Euler (same dt, to round-off)</li>
+  </ul>
+</div>
+{% if r.error %}
+<div class="card"><span class="badge fail">cannot run</span> {{ r.error }}</div>
+{% endif %}
+{% if r.build and r.build.log %}
+<details{% if not r.build.ok %} open{% endif %}><summary>build log (make)</summary><pre>{{ r.build.log }}</pre></details>
+{% endif %}
+
+<h2 class="first">By model</h2>
+<table class="sortable"><thead><tr><th>model</th><th class="num">score</th><th class="num">max</th></tr></thead><tbody>
+{% for m, s in models %}<tr><td>{{ m }}</td><td class="num">{{ "%.2f"|format(s[0]) }}</td><td class="num">{{ "%g"|format(s[1]) }}</td></tr>
+{% endfor %}</tbody></table>
+
+<h2>Cases</h2>
+<table class="sortable"><thead><tr><th>case</th><th>model</th><th>status</th><th class="num">accuracy</th>
+<th class="num">fidelity</th><th class="num">score</th></tr></thead><tbody>
+{% for c in r.cases %}<tr><td>{% if not c.hidden %}<a href="#{{ c.name }}">{{ c.name }}</a>{% else %}{{ c.name }} <span class="badge skip">hidden</span>{% endif %}</td>
+<td>{{ c.model }}</td><td>{{ badge(c) }}</td>
+<td class="num">{{ "%.2f"|format(c.accuracy.points) }} / {{ "%g"|format(c.accuracy.max) }}</td>
+<td class="num">{% if c.fidelity %}{{ "%.2f"|format(c.fidelity.points) }} / {{ "%g"|format(c.fidelity.max) }}{% else %}–{% endif %}</td>
+<td class="num" data-sort="{{ c.score }}">{{ "%.2f"|format(c.score) }} / {{ "%g"|format(c.max_score) }}</td></tr>
+{% endfor %}</tbody></table>
+
+<h2>Visible cases</h2>
+{% for c in r.cases if not c.hidden %}
+<h3 id="{{ c.name }}">{{ c.name }} — {{ c.title }} {{ badge(c) }}</h3>
+<p class="note">{{ extra[c.name].checks }}{% if c.dt %} dt = {{ "%g"|format(c.dt) }} s, duration {{ "%g"|format(c.duration) }} s.{% endif %}</p>
+{% if c.status != "ok" %}<p><span class="badge fail">{{ c.status }}</span> {{ c.message }}</p>{% endif %}
+{% if c.accuracy.checks %}
+<table><thead><tr><th>check</th><th class="num">yours</th><th class="num">bound</th><th class="num">credit</th><th>why this bound</th></tr></thead><tbody>
+{% for k in c.accuracy.checks %}<tr><td>{{ k.metric }}</td><td class="num">{{ num(k.value) }}</td><td class="num">{{ num(k.bound) }}</td>
+<td class="num">{{ "%.0f"|format(100 * k.credit) }} %</td><td class="note">{{ k.why }}</td></tr>
+{% endfor %}</tbody></table>
+{% endif %}
+<ul>
+{% if c.fidelity %}<li>fidelity: {% if c.fidelity.passed %}<span class="badge pass">matches</span>{% else %}<span class="badge fail">differs</span>{% endif %} {{ c.fidelity.message }}</li>{% endif %}
+{% if c.signature %}<li>error signature: {{ c.signature.message }}</li>{% endif %}
+{% if c.first_wrong %}<li>first quantity that goes wrong: {{ c.first_wrong }}</li>{% endif %}
+{% if c.mistake %}<li><strong>likely cause:</strong> {{ c.mistake.message }}</li>{% endif %}
+</ul>
+{% if extra[c.name].svg %}<figure class="plot">{{ extra[c.name].svg|safe }}<figcaption>{{ c.label }}: yours (dashed) against the analytic truth, and your error over time with the bound the lecture's method meets at this dt.</figcaption></figure>{% endif %}
+<p class="note">Reproduce: <code>{{ extra[c.name].command }}</code></p>
+{% endfor %}
+
+{% if hidden %}
+<h2>Hidden cases</h2>
+<p class="note">Variants with other steps, initial conditions and schedules; their parameters are not shown.</p>
+<ul>
+{% for c in hidden %}<li><strong>{{ c.name }}</strong> ({{ c.model }}): {{ "%.2f"|format(c.score) }} / {{ "%g"|format(c.max_score) }} {{ badge(c) }}
+{% if c.status != "ok" %} — {{ c.message }}{% endif %}
+{% if c.fidelity and not c.fidelity.passed and c.status == "ok" %} — not the lecture's scheme at this dt{% endif %}
+{% if c.mistake %} — likely cause: {{ c.mistake.message }}{% endif %}</li>
+{% endfor %}</ul>
+{% endif %}
+<p class="note">pbm-harness grader {{ r.grader_version }}; the protocol is described in docs/protocol.md.</p>
+""")
+
+
+def _num(x: Any) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, (int, float)):
+        return f"{x:.4g}"
+    return str(x)
+
+
+def _badge(c: dict[str, Any]) -> jinja2.utils.markupsafe.Markup:
+    from markupsafe import Markup, escape
+
+    if c["status"] != "ok":
+        cls, text = ("skip", "not implemented") if c["status"] == "not implemented" else ("fail", c["status"])
+    elif c["score"] >= c["max_score"] - 1e-9:
+        cls, text = "pass", "full marks"
+    elif c["score"] > 0:
+        cls, text = "warn", "partial"
+    else:
+        cls, text = "fail", "no credit"
+    return Markup(f'<span class="badge {cls}">{escape(text)}</span>')
+
+
+def _command(case: PlannedCase, path: str) -> str:
+    parts = ["pbm", "run", case.spec.scenario, "--engine", f"student:{path}"]
+    if case.spec.dt is not None:
+        parts += ["--dt", f"{case.spec.dt:g}"]
+    if case.spec.duration is not None:
+        parts += ["--duration", f"{case.spec.duration:g}"]
+    import json
+
+    for k, v in case.spec.set.items():
+        parts += ["--set", f"{k}={json.dumps(v)}"]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def _bound(case: PlannedCase, key: str) -> float | None:
+    for m in SERIES_BOUNDS.get(key, ()):
+        if m in case.truth.tolerances:
+            return float(case.truth.tolerances[m].bound)
+    return None
+
+
+def render(report: dict[str, Any], plan: Plan) -> str:
+    """The complete HTML page of one submission's report."""
+    by_name = {c.spec.name: c for c in plan.cases}
+    models: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0])
+    extra: dict[str, dict[str, Any]] = {}
+    for c in report["cases"]:
+        models[c["model"]][0] += c["score"]
+        models[c["model"]][1] += c["max_score"]
+        case = by_name.get(c["name"])
+        if case is None or c["hidden"]:
+            continue
+        svg = None
+        traj = c.get("_plot")
+        if traj:
+            from .plots import _main_series
+
+            key = _main_series(case)[0]
+            svg = plots.trajectory_svg(case, traj, _bound(case, key))
+        extra[c["name"]] = {"svg": svg, "checks": case.checks, "command": _command(case, report["path"])}
+    kind = {"python": "Python module", "make": "C++ (make)", "executable": "executable", None: "unknown"}[report["kind"]]
+    body = TEMPLATE.render(r=report, models=list(models.items()), extra=extra, kind=kind,
+                           hidden=[c for c in report["cases"] if c["hidden"]], num=_num, badge=_badge,
+                           multiple=plan.rubric.scoring.partial_credit_multiple)
+    return page(f"Feedback: {report['id']}", body)

@@ -1,0 +1,92 @@
+"""Grade one submission against a plan: the unit of work a batch sends to its workers.
+
+:func:`grade_submission` builds the submission (if it is C++), asks it every request of the plan in
+one go, scores each case (:mod:`grading.scoring`) and renders the feedback page.  It never raises for
+anything the submission does; the report it returns is plain JSON data (plus the page's HTML).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from pbm.errors import PbmError
+from pbm.protocol import Result
+
+from . import __version__ as GRADER_VERSION
+from .plan import Plan
+from .scoring import grade_case
+from .submission import Submission, SubmissionEngine, fingerprint, locate
+
+
+def submission_fingerprint(path: str, plan: Plan) -> str:
+    """What a finished result depends on: the submission's files, the rubric and the grader's version."""
+    return f"{fingerprint(locate(path))[:32]}-{plan.digest[:16]}-{GRADER_VERSION}"
+
+
+def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True) -> dict[str, Any]:
+    """The report of one submission: cases, score, build log, timings (and ``html`` if asked)."""
+    t0 = time.perf_counter()
+    limits = plan.rubric.limits.run_limits()
+    report: dict[str, Any] = {"id": sub_id, "path": path, "rubric": plan.rubric.title,
+                              "fingerprint": submission_fingerprint(path, plan), "grader_version": GRADER_VERSION,
+                              "kind": None, "build": None, "error": None, "cases": []}
+    try:
+        engine = SubmissionEngine(path, limits)
+    except PbmError as exc:
+        report["error"] = str(exc)
+        engine = None
+    if engine is not None:
+        sub: Submission = engine.submission
+        report["kind"] = sub.kind
+        try:
+            why = sub.prepare()
+            if sub.kind == "make":
+                report["build"] = {"ok": why is None, "message": why, "log": sub.build_log}
+            if why:
+                report["error"] = why
+            keyed = plan.requests()
+            results = engine.run_many([r for _, r in keyed])
+            by_key: dict[str, Result | BaseException] = {k: r for (k, _), r in zip(keyed, results)}
+        finally:
+            sub.close()
+    else:
+        by_key = {}
+    missing = PbmError(report["error"] or "not run")
+    multiple = plan.rubric.scoring.partial_credit_multiple
+    for case in plan.cases:
+        outcome = by_key.get(case.spec.name, missing)
+        half = by_key.get(case.spec.name + "@half") if case.half_request is not None else None
+        graded = grade_case(case, outcome, half, multiple)
+        if not case.spec.hidden and isinstance(outcome, Result) and outcome.trajectory:
+            graded["_plot"] = outcome.trajectory  # for the page only, not stored
+        report["cases"].append(graded)
+    report["score"] = sum(c["score"] for c in report["cases"])
+    report["max_score"] = sum(c["max_score"] for c in report["cases"])
+    report["execution_time"] = time.perf_counter() - t0
+    if html:
+        from .feedback import render
+
+        report["html"] = render(report, plan)
+    for c in report["cases"]:
+        c.pop("_plot", None)
+    return report
+
+
+def failed_report(path: str, sub_id: str, plan: Plan, why: str) -> dict[str, Any]:
+    """A zero-score report for a submission whose grading itself failed (the batch goes on)."""
+    try:
+        fp = submission_fingerprint(path, plan)
+    except (PbmError, OSError):
+        fp = None
+    cases = []
+    for case in plan.cases:
+        cases.append({"name": case.spec.name, "model": case.model, "label": case.label, "title": case.title,
+                      "hidden": case.spec.hidden, "status": "error", "message": why,
+                      "accuracy": {"points": 0.0, "max": case.spec.points, "checks": []},
+                      "fidelity": ({"points": 0.0, "max": case.spec.fidelity_points, "passed": False,
+                                    "message": why} if case.time_stepped and case.spec.fidelity_points else None),
+                      "score": 0.0, "max_score": case.max_points})
+    return {"id": sub_id, "path": path, "rubric": plan.rubric.title, "fingerprint": fp,
+            "grader_version": GRADER_VERSION, "kind": None, "build": None, "error": why, "cases": cases,
+            "score": 0.0, "max_score": sum(c["max_score"] for c in cases), "execution_time": 0.0}

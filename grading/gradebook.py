@@ -1,0 +1,47 @@
+"""The batch's gradebook: one CSV row per submission, one column per lecture model, and the total.
+
+The first data row, ``max_score``, holds each column's maximum; ``status`` is ``ok`` or a short reason
+the submission could not run at all (a build failure, an import error).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections import defaultdict
+from typing import Any
+
+from .rubric import Rubric
+
+
+def model_order(rubric: Rubric) -> list[str]:
+    from pbm import scenario as catalog
+
+    seen: dict[str, None] = {}
+    for c in rubric.cases:
+        seen.setdefault(catalog.get(c.scenario).model, None)
+    return list(seen)
+
+
+def csv_text(reports: list[dict[str, Any]], rubric: Rubric) -> str:
+    models = model_order(rubric)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["submission", "path", "status", *models, "total", "max_score"])
+    from pbm import scenario as catalog
+
+    maxima: dict[str, float] = defaultdict(float)
+    for c in rubric.cases:
+        maxima[catalog.get(c.scenario).model] += c.points + (c.fidelity_points or 0.0)
+    rows = []
+    for r in reports:
+        per: dict[str, float] = defaultdict(float)
+        for c in r["cases"]:
+            per[c["model"]] += c["score"]
+        status = "ok" if not r.get("error") else " ".join(str(r["error"]).split())[:120]
+        rows.append([r["id"], r["path"], status, *(f"{round(per[m], 4):g}" for m in models), f"{round(r['score'], 4):g}",
+                     f"{r['max_score']:g}"])
+    total = rubric.max_score()
+    w.writerow(["max_score", "", "", *(f"{maxima[m]:g}" for m in models), f"{total:g}", f"{total:g}"])
+    w.writerows(rows)
+    return buf.getvalue()

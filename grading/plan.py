@@ -1,0 +1,88 @@
+"""Everything about a rubric that does not depend on the submission, computed once per batch.
+
+For each case: the request, the analytic truth (values, series, tolerances), the reference
+implementation's result at the same dt (for the fidelity check), and — for trajectory cases — each
+Euler variant's predicted error and a second request at dt/2 (for the error signature), and the
+known mistakes that would show on it.  The plan is plain picklable data, sent to every worker.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from comparisons.truths import Truth, compute
+from pbm import scenario as catalog
+from pbm.errors import PbmError
+from pbm.protocol import Request, to_jsonable
+from reference_impl.engine import ReferenceEngine
+
+from . import diagnosis, signature
+from .rubric import CaseSpec, Rubric
+
+
+@dataclass
+class PlannedCase:
+    spec: CaseSpec
+    model: str
+    label: str  # "free fall", "hovercraft turn": how the feedback names it
+    title: str
+    checks: str
+    request: Request
+    truth: Truth
+    reference: dict[str, Any]  # {"values": …, "trajectory": …} of the reference at the same dt
+    half_request: Request | None = None
+    half_truth: Truth | None = None
+    predictions: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    mistakes: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def time_stepped(self) -> bool:
+        return self.request.dt is not None
+
+    @property
+    def max_points(self) -> float:
+        return self.spec.points + (self.spec.fidelity_points or 0.0)
+
+
+@dataclass
+class Plan:
+    rubric: Rubric
+    cases: list[PlannedCase]
+    digest: str
+
+    def requests(self) -> list[tuple[str, Request]]:
+        """(case name or name + '@half', request) for everything a submission is asked."""
+        out = [(c.spec.name, c.request) for c in self.cases]
+        out += [(c.spec.name + "@half", c.half_request) for c in self.cases if c.half_request is not None]
+        return out
+
+
+def _case(spec: CaseSpec, engine: ReferenceEngine) -> PlannedCase:
+    sc = catalog.get(spec.scenario)
+    try:
+        request = sc.request(dt=spec.dt, overrides=spec.set, duration=spec.duration)
+    except PbmError as exc:
+        raise PbmError(f"rubric case {spec.name}: {exc}") from None
+    truth = compute(sc.truth, request)
+    ref = engine.run(request)
+    reference = {"values": to_jsonable(ref.values), "trajectory": to_jsonable(ref.trajectory)}
+    label = sc.name.replace("_", " ")
+    case = PlannedCase(spec=spec, model=sc.model, label=label, title=spec.title or sc.title, checks=sc.checks,
+                       request=request, truth=truth, reference=reference)
+    case.mistakes = diagnosis.predictions(request, reference["values"])
+    wants_signature = spec.signature if spec.signature is not None else not spec.hidden
+    if wants_signature and sc.model in signature.SERIES_KEYS:
+        half = sc.request(dt=request.dt / 2, overrides=spec.set, duration=request.duration)
+        case.half_request = half
+        case.half_truth = compute(sc.truth, half)
+        case.predictions = signature.predictions(request)
+    return case
+
+
+def build(rubric: Rubric) -> Plan:
+    """The plan of ``rubric`` (bad cases are PbmErrors naming the case)."""
+    engine = ReferenceEngine()
+    return Plan(rubric=rubric, cases=[_case(spec, engine) for spec in rubric.cases], digest=rubric.digest())

@@ -1,0 +1,180 @@
+"""Score one case of one submission: accuracy against the truth, fidelity against the lecture's scheme.
+
+Accuracy uses the scenario's checks (``comparisons.evaluate``: metric ≤ bound, bounds derived in
+``comparisons/truths.py``).  Each check earns an equal share of the case's points:
+:func:`credit` is 1 within the bound, falls linearly to 0 at ``multiple`` × bound, and is 0 beyond,
+for a non-finite metric, or when the submission gave no valid answer.
+
+Fidelity (time-stepped cases) compares the submission with the reference implementation — the
+slides' semi-implicit Euler — at the same dt.  The same scheme evaluated in another language or
+another order of operations differs only by rounding, so the bound is the accumulated round-off
+:func:`comparisons.theory.roundoff` (4 ε per step on the largest quantity); any other scheme differs
+by O(dt) and fails.  This is what catches explicit Euler on free fall, whose error has the same size as
+semi-implicit Euler's (with the opposite sign) and so passes the accuracy bound.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from comparisons import theory
+from pbm import scenario as catalog
+from pbm.protocol import Result, Unsupported
+from pbm.runner import complete_record, record_for
+
+from . import diagnosis, signature
+from .plan import PlannedCase
+
+#: model → (value keys, trajectory keys) compared with the reference for fidelity
+FIDELITY_KEYS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "particle": (("final_position", "final_velocity"), ("position", "velocity")),
+    "particle_system": (("final_positions", "final_position", "final_velocity"), ()),
+    "bouncing_ball": (("apex_heights", "impact_times", "final_position", "final_velocity"), ("position", "velocity")),
+    "rigid_body_2d": (("final_position", "final_velocity", "final_angle", "final_angular_velocity"),
+                      ("position", "velocity", "angle", "angular_velocity")),
+    # the orientation is free (matrix, quaternion, …): only ω, which Euler's equations fix, is compared
+    "rigid_body_3d": (("final_angular_velocity",), ("omega_body",)),
+}
+
+
+def credit(value: float, bound: float, multiple: float) -> float:
+    """1 within ``bound``, linear down to 0 at ``multiple·bound``, 0 beyond or for NaN."""
+    if value is None or not math.isfinite(value):
+        return 0.0
+    if value <= bound:
+        return 1.0
+    if bound <= 0 or value >= multiple * bound:
+        return 0.0
+    return (multiple * bound - value) / ((multiple - 1.0) * bound)
+
+
+def _as_float(x: Any) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def accuracy(case: PlannedCase, result: Result, multiple: float) -> tuple[float, list[dict[str, Any]], dict]:
+    """(points, check lines, record) for a valid result."""
+    sc = catalog.get(case.spec.scenario)
+    rec = complete_record(record_for(sc, case.request, result.engine), sc, case.request, result, truth=case.truth,
+                          trajectories=False)
+    lines = []
+    for c in rec.get("checks", []):
+        v, b = _as_float(c["value"]), _as_float(c["bound"])
+        lines.append({"metric": c["metric"], "value": v if math.isfinite(v) else None, "bound": b,
+                      "credit": credit(v, b, multiple), "why": c["why"]})
+    if rec.get("status") != "ok" or not lines:
+        return 0.0, lines, rec
+    share = case.spec.points / len(lines)
+    return sum(share * ln["credit"] for ln in lines), lines, rec
+
+
+def _first_difference(key: str, a: np.ndarray, b: np.ndarray, bound: float, t: np.ndarray | None) -> str | None:
+    d = np.atleast_1d(np.abs(a - b))
+    rows = d if d.ndim == 1 else d.reshape(len(d), -1).max(axis=1)
+    over = np.nonzero(rows > bound)[0]
+    if not len(over):
+        return None
+    i = int(over[0])
+    comp = "" if d.ndim == 1 or d.shape[1] > 4 else f" {signature.COMPONENTS[int(np.argmax(d[i]))]}"
+    where = f" at t = {t[i]:.4g} s" if t is not None else (f"[{i}]" if len(rows) > 1 else "")
+    return f"{key.replace('_', ' ')}{comp}{where} differs by {rows[i]:.3g}"
+
+
+def fidelity(case: PlannedCase, result: Result) -> dict[str, Any]:
+    """Compare with the reference at the same dt; passed, largest difference, bound and where."""
+    vkeys, tkeys = FIDELITY_KEYS.get(case.model, ((), ()))
+    ref = case.reference
+    pairs: list[tuple[str, Any, Any, bool]] = [(k, result.values.get(k), ref["values"][k], False) for k in vkeys]
+    pairs += [(k, (result.trajectory or {}).get(k), (ref["trajectory"] or {})[k], True) for k in tkeys]
+    scale = max((float(np.max(np.abs(np.asarray(r, dtype=float)))) for _, _, r, _ in pairs if np.size(r)),
+                default=1.0)
+    bound = theory.roundoff(case.request.steps, scale)
+    t = case.request.sample_times()
+    worst, where = 0.0, None
+    for key, got, want, is_series in pairs:
+        a, b = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
+        if a.shape != b.shape:
+            n_got = len(got) if isinstance(got, list) else 0
+            return {"passed": False, "diff": None, "bound": bound,
+                    "message": f"{key} has {n_got} items where the lecture's scheme at this dt gives {len(b)}"}
+        if not a.size:
+            continue
+        worst = max(worst, float(np.max(np.abs(a - b))))
+        if where is None:
+            where = _first_difference(key, a, b, bound, t if is_series else None)
+    dt = case.request.dt
+    if where is None:
+        return {"passed": True, "diff": worst, "bound": bound,
+                "message": f"matches the lecture's semi-implicit Euler (the reference implementation at dt = {dt:g} s)"
+                           f" to round-off: largest difference {worst:.2g} (allowed {bound:.2g})"}
+    return {"passed": False, "diff": worst, "bound": bound,
+            "message": f"differs from the lecture's semi-implicit Euler at the same dt = {dt:g} s (the reference"
+                       f" implementation): {where} (allowed: round-off, {bound:.2g})"}
+
+
+def _failure(case: PlannedCase, exc: BaseException) -> dict[str, Any]:
+    status = "not implemented" if isinstance(exc, Unsupported) else "error"
+    return {"status": status, "message": str(exc)}
+
+
+def grade_case(case: PlannedCase, outcome: Result | BaseException, half: Result | BaseException | None,
+               multiple: float) -> dict[str, Any]:
+    """Everything the feedback and the gradebook need about one case (JSON-ready)."""
+    spec = case.spec
+    out: dict[str, Any] = {
+        "name": spec.name, "model": case.model, "label": case.label, "title": case.title, "hidden": spec.hidden,
+        "scenario": spec.scenario, "dt": case.request.dt, "duration": case.request.duration,
+        "accuracy": {"points": 0.0, "max": spec.points, "checks": []},
+        "fidelity": ({"points": 0.0, "max": spec.fidelity_points, "passed": False, "message": ""}
+                     if case.time_stepped and spec.fidelity_points else None),
+        "signature": None, "first_wrong": None, "mistake": None, "wall_s": None,
+    }
+    if isinstance(outcome, BaseException):
+        out.update(_failure(case, outcome))
+        if out["fidelity"] is not None:
+            out["fidelity"]["message"] = "no valid answer to compare"
+        return _total(out)
+    out["status"], out["message"] = "ok", ""
+    out["wall_s"] = outcome.wall_s
+    pts, lines, rec = accuracy(case, outcome, multiple)
+    out["accuracy"].update(points=pts, checks=lines)
+    if rec.get("status") != "ok":
+        out.update(status="error", message=rec.get("reason") or "the result could not be evaluated")
+    fid_ok = True
+    if out["fidelity"] is not None:
+        fid = fidelity(case, outcome)
+        fid_ok = fid["passed"]
+        out["fidelity"].update(fid, points=spec.fidelity_points if fid["passed"] else 0.0)
+    lost = pts < spec.points - 1e-12 or not fid_ok
+    if case.predictions and case.model in signature.SERIES_KEYS:
+        keys = signature.SERIES_KEYS[case.model]
+        err = signature.error_series(outcome.trajectory, case.truth, keys)
+        err_half = None
+        if isinstance(half, Result) and case.half_truth is not None:
+            err_half = signature.error_series(half.trajectory, case.half_truth, keys)
+        if err is not None:
+            scale = max(float(np.max(np.abs(np.asarray(s, dtype=float)))) for s in case.truth.series.values())
+            sig = signature.analyse(case.label, case.model, err, case.predictions, err_half,
+                                    theory.roundoff(case.request.steps, scale))
+            out["signature"] = sig.to_json()
+    if pts < spec.points - 1e-12:
+        out["first_wrong"] = (signature.first_wrong_series(outcome.trajectory, case.truth, case.request.sample_times())
+                              or signature.first_wrong_value(outcome.values, case.truth))
+    if lost:
+        m = diagnosis.match(outcome.values, case.mistakes)
+        if m is not None:
+            out["mistake"] = {"name": m["name"], "message": m["message"]}
+    return _total(out)
+
+
+def _total(out: dict[str, Any]) -> dict[str, Any]:
+    fid = out["fidelity"]
+    out["score"] = out["accuracy"]["points"] + (fid["points"] if fid else 0.0)
+    out["max_score"] = out["accuracy"]["max"] + (fid["max"] if fid else 0.0)
+    return out
