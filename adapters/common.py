@@ -52,7 +52,9 @@ def check_schedule(schedule: list[dict[str, Any]], engine_names: list[str]) -> N
     for seg in schedule:
         for name in seg.get("engines", []):
             if name not in engine_names:
-                raise ScenarioError(f"unknown hovercraft engine {name!r} (engines: {', '.join(engine_names)})")
+                raise ScenarioError(
+                    f"unknown hovercraft engine {name!r} (engines: {', '.join(engine_names)})"
+                )
 
 
 def sample_gaps(request: Request) -> list[int]:
@@ -67,8 +69,12 @@ W = TypeVar("W")
 WARM_UP_STEPS = 20
 
 
-def warm_up(build: Callable[[], W], step: Callable[[W], Any], steps: int = WARM_UP_STEPS,
-            close: Callable[[W], Any] | None = None) -> None:
+def warm_up(
+    build: Callable[[], W],
+    step: Callable[[W], Any],
+    steps: int = WARM_UP_STEPS,
+    close: Callable[[W], Any] | None = None,
+) -> None:
     """Build a throwaway copy of the scene and step it ``steps`` times, untimed, then discard it.
 
     The timed run then starts on a fresh scene, so warming up changes no number in the result

@@ -30,8 +30,16 @@ import numpy as np
 from pbm.protocol import Implementation, Request, Result, Setting, StepTimer, Unsupported
 from reference_impl.rigid2d import SLIDES_ENGINES, engines_on_at
 
-from .common import (BounceTracker, c_output_silenced, check_schedule, not_an_engine_model, sample_gaps, warm_up,
-                     y_up_to_z_up, z_up_to_y_up)
+from .common import (
+    BounceTracker,
+    c_output_silenced,
+    check_schedule,
+    not_an_engine_model,
+    sample_gaps,
+    warm_up,
+    y_up_to_z_up,
+    z_up_to_y_up,
+)
 
 with c_output_silenced(1, 2):
     import pybullet as pb
@@ -53,13 +61,22 @@ SHAPE_WHY = {
 #: contact settings that make the bounce follow e (each measured in docs/engines/pybullet.md)
 BOUNCE_PARAMETERS: dict[str, tuple[float, float, str]] = {
     "restitutionVelocityThreshold": (
-        0.0, 0.2, "restitution is applied only above this approach speed; the default stops the small late bounces"),
+        0.0,
+        0.2,
+        "restitution is applied only above this approach speed; the default stops the small late bounces",
+    ),
     "contactBreakingThreshold": (
-        0.0, 0.02, "with the default, a contact is found while the ball is still above the ground and the solver"
-                   " subtracts the gap/dt from the restitution velocity (first rebound 2.85 m/s instead of 3.98)"),
+        0.0,
+        0.02,
+        "with the default, a contact is found while the ball is still above the ground and the solver"
+        " subtracts the gap/dt from the restitution velocity (first rebound 2.85 m/s instead of 3.98)",
+    ),
     "contactERP": (
-        0.0, 0.2, "the contact's Baumgarte position correction pushes the ball out of the ground with extra real"
-                  " velocity (apex 0.924 m instead of 0.81 with contactERP 0.2); a bounce needs no correction"),
+        0.0,
+        0.2,
+        "the contact's Baumgarte position correction pushes the ball out of the ground with extra real"
+        " velocity (apex 0.924 m instead of 0.81 with contactERP 0.2); a bounce needs no correction",
+    ),
 }
 
 
@@ -123,18 +140,30 @@ class PyBulletEngine(Implementation):
     def _base_config(dt: float, g_z_up: list[float] | None) -> dict[str, Setting]:
         config = {
             "timeStep": Setting(dt, DEFAULT_DT, "the request's dt (setTimeStep)"),
-            "linearDamping": Setting(0.0, DEFAULT_DAMPING, "multibodies are damped by default: 1 s of free fall"
-                                     " ends 0.039 m off the parabola; the lecture's models have no damping"),
-            "angularDamping": Setting(0.0, DEFAULT_DAMPING, "the same damping on ω; the lecture's models have none"),
+            "linearDamping": Setting(
+                0.0,
+                DEFAULT_DAMPING,
+                "multibodies are damped by default: 1 s of free fall"
+                " ends 0.039 m off the parabola; the lecture's models have no damping",
+            ),
+            "angularDamping": Setting(
+                0.0, DEFAULT_DAMPING, "the same damping on ω; the lecture's models have none"
+            ),
         }
         if g_z_up is not None:
-            config["gravity"] = Setting(g_z_up, [0.0, 0.0, 0.0], "the scenario's g, y-up mapped to PyBullet's z-up")
+            config["gravity"] = Setting(
+                g_z_up, [0.0, 0.0, 0.0], "the scenario's g, y-up mapped to PyBullet's z-up"
+            )
         return config
 
-    MAPPING_NOTE = ("PyBullet is z-up: scenario vectors are mapped by (x, y, z) ↦ (x, −z, y) and read back by the"
-                    " inverse; reported values are in the scenario's y-up axes")
-    INTEGRATOR_NOTE = ("btMultiBody steps semi-implicit Euler: velocities from the forces of the current state,"
-                       " then positions with the new velocity (the slides' scheme)")
+    MAPPING_NOTE = (
+        "PyBullet is z-up: scenario vectors are mapped by (x, y, z) ↦ (x, −z, y) and read back by the"
+        " inverse; reported values are in the scenario's y-up axes"
+    )
+    INTEGRATOR_NOTE = (
+        "btMultiBody steps semi-implicit Euler: velocities from the forces of the current state,"
+        " then positions with the new velocity (the slides' scheme)"
+    )
 
     # -- particles --------------------------------------------------------------------------
     def run_particle(self, request: Request) -> Result:
@@ -144,8 +173,12 @@ class PyBulletEngine(Implementation):
 
         def build(cid: int) -> int:
             self._world(cid, dt, g)
-            body = pb.createMultiBody(baseMass=p["mass"], baseCollisionShapeIndex=-1,
-                                      basePosition=y_up_to_z_up(p["x0"]), physicsClientId=cid)
+            body = pb.createMultiBody(
+                baseMass=p["mass"],
+                baseCollisionShapeIndex=-1,
+                basePosition=y_up_to_z_up(p["x0"]),
+                physicsClientId=cid,
+            )
             self._undamped(cid, body)
             pb.resetBaseVelocity(body, linearVelocity=y_up_to_z_up(p["v0"]), physicsClientId=cid)
             return body
@@ -166,11 +199,21 @@ class PyBulletEngine(Implementation):
                     times.append(k)
                     xs.append(get_x(body, physicsClientId=cid)[0])
                     vs.append(get_v(body, physicsClientId=cid)[0])
-        traj = {"t": [k * dt for k in times], "position": [z_up_to_y_up(x) for x in xs],
-                "velocity": [z_up_to_y_up(v) for v in vs]}
+        traj = {
+            "t": [k * dt for k in times],
+            "position": [z_up_to_y_up(x) for x in xs],
+            "velocity": [z_up_to_y_up(v) for v in vs],
+        }
         values = {"final_position": traj["position"][-1], "final_velocity": traj["velocity"][-1]}
-        return self.result(request, values, trajectory=traj, config=self._base_config(dt, g),
-                           notes=[self.INTEGRATOR_NOTE, self.MAPPING_NOTE], wall_s=timer.wall_s, steps=request.steps)
+        return self.result(
+            request,
+            values,
+            trajectory=traj,
+            config=self._base_config(dt, g),
+            notes=[self.INTEGRATOR_NOTE, self.MAPPING_NOTE],
+            wall_s=timer.wall_s,
+            steps=request.steps,
+        )
 
     def run_particle_system(self, request: Request) -> Result:
         """n multibody bases without collision shapes, created in one createMultiBody call
@@ -182,8 +225,9 @@ class PyBulletEngine(Implementation):
 
         def build(cid: int) -> list[int]:
             self._world(cid, dt, g)
-            ids = pb.createMultiBody(baseMass=1.0, baseCollisionShapeIndex=-1, batchPositions=[x0] * len(v0),
-                                     physicsClientId=cid)
+            ids = pb.createMultiBody(
+                baseMass=1.0, baseCollisionShapeIndex=-1, batchPositions=[x0] * len(v0), physicsClientId=cid
+            )
             ids = [ids] if isinstance(ids, int) else list(ids)
             for body, v in zip(ids, v0):
                 self._undamped(cid, body)
@@ -204,18 +248,27 @@ class PyBulletEngine(Implementation):
                 vs = [get_v(b, physicsClientId=cid)[0] for b in ids]
         x = np.array([z_up_to_y_up(a) for a in xs])
         v = np.array([z_up_to_y_up(a) for a in vs])
-        values = {"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
-                  "final_positions": x.tolist()}
-        notes = [self.INTEGRATOR_NOTE, self.MAPPING_NOTE,
-                 f"{len(ids)} bodies of 1 kg (the motion does not depend on the mass), no collision shapes"]
+        values = {
+            "final_position": x.mean(axis=0).tolist(),
+            "final_velocity": v.mean(axis=0).tolist(),
+            "final_positions": x.tolist(),
+        }
+        notes = [
+            self.INTEGRATOR_NOTE,
+            self.MAPPING_NOTE,
+            f"{len(ids)} bodies of 1 kg (the motion does not depend on the mass), no collision shapes",
+        ]
         config = self._base_config(dt, g)
         config["collisionFilterGroupMask"] = Setting(
-            [0, 0], "collides with everything",
-            "a body without a collision shape still gets an empty collider in the broadphase; n colliders at the"
-            " explosion point made the first steps quadratic in n (1000 bodies: 13.8 s instead of 0.9 s for the"
-            " run); group and mask 0 keep them out of pair finding, which changes no trajectory")
-        return self.result(request, values, config=config, notes=notes,
-                           wall_s=timer.wall_s, steps=request.steps)
+            [0, 0],
+            "collides with everything",
+            "a body without a collision shape still gets an empty collider in the broadphase; n colliders"
+            " at the explosion point made the first steps quadratic in n (1000 bodies: 13.8 s instead of"
+            " 0.9 s for the run); group and mask 0 keep them out of pair finding (trajectories unchanged)",
+        )
+        return self.result(
+            request, values, config=config, notes=notes, wall_s=timer.wall_s, steps=request.steps
+        )
 
     def run_bouncing_ball(self, request: Request) -> Result:
         """A sphere of the scenario's radius (restitution e) dropped on a static plane z = 0
@@ -225,14 +278,20 @@ class PyBulletEngine(Implementation):
 
         def build(cid: int) -> int:
             self._world(cid, dt, g)
-            pb.setPhysicsEngineParameter(**{k: v[0] for k, v in BOUNCE_PARAMETERS.items()}, physicsClientId=cid)
+            pb.setPhysicsEngineParameter(
+                **{k: v[0] for k, v in BOUNCE_PARAMETERS.items()}, physicsClientId=cid
+            )
             plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
             ground = pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=plane, physicsClientId=cid)
             pb.changeDynamics(ground, -1, restitution=1.0, physicsClientId=cid)
             sphere = pb.createCollisionShape(pb.GEOM_SPHERE, radius=r, physicsClientId=cid)
             centre = np.asarray(p["x0"], dtype=float) + [0.0, r, 0.0]  # x0 is the lowest point
-            ball = pb.createMultiBody(baseMass=1.0, baseCollisionShapeIndex=sphere, basePosition=y_up_to_z_up(centre),
-                                      physicsClientId=cid)
+            ball = pb.createMultiBody(
+                baseMass=1.0,
+                baseCollisionShapeIndex=sphere,
+                basePosition=y_up_to_z_up(centre),
+                physicsClientId=cid,
+            )
             self._undamped(cid, ball, restitution=e)
             pb.resetBaseVelocity(ball, linearVelocity=y_up_to_z_up(p["v0"]), physicsClientId=cid)
             return ball
@@ -259,20 +318,36 @@ class PyBulletEngine(Implementation):
         n = p["n_apex"]
         lowest = [z_up_to_y_up([x[0], x[1], x[2] - r]) for x in xs]
         traj = {"t": [k * dt for k in times], "position": lowest, "velocity": [z_up_to_y_up(v) for v in vs]}
-        values = {"apex_heights": track.apex_heights[:n], "impact_times": track.impact_times[:n],
-                  "final_position": lowest[-1], "final_velocity": traj["velocity"][-1]}
+        values = {
+            "apex_heights": track.apex_heights[:n],
+            "impact_times": track.impact_times[:n],
+            "final_position": lowest[-1],
+            "final_velocity": traj["velocity"][-1],
+        }
         config = self._base_config(dt, g)
         config["ball.restitution"] = Setting(e, 0.0, "the scenario's restitution e (changeDynamics)")
-        config["ground.restitution"] = Setting(1.0, 0.0, "Bullet multiplies the two restitutions: ball e × ground 1 = e")
+        config["ground.restitution"] = Setting(
+            1.0, 0.0, "Bullet multiplies the two restitutions: ball e × ground 1 = e"
+        )
         for key, (value, default, why) in BOUNCE_PARAMETERS.items():
             config[key] = Setting(value, default, why)
-        notes = [self.INTEGRATOR_NOTE, self.MAPPING_NOTE,
-                 f"heights are of the ball's lowest point (centre − radius {r:g} m) above the plane z = 0",
-                 "the contact is found one step after the ball first penetrates the plane; the rebound speed is"
-                 " e × the approach speed after that step's gravity, so the apexes are high by about e²·v·dt"
-                 " (first order in dt)"]
-        return self.result(request, values, trajectory=traj, config=config, notes=notes,
-                           wall_s=timer.wall_s, steps=request.steps)
+        notes = [
+            self.INTEGRATOR_NOTE,
+            self.MAPPING_NOTE,
+            f"heights are of the ball's lowest point (centre − radius {r:g} m) above the plane z = 0",
+            "the contact is found one step after the ball first penetrates the plane; the rebound speed is"
+            " e × the approach speed after that step's gravity, so the apexes are high by about e²·v·dt"
+            " (first order in dt)",
+        ]
+        return self.result(
+            request,
+            values,
+            trajectory=traj,
+            config=config,
+            notes=notes,
+            wall_s=timer.wall_s,
+            steps=request.steps,
+        )
 
     # -- the 2D rigid body ------------------------------------------------------------------
     def run_rigid_body_2d(self, request: Request) -> Result:
@@ -292,13 +367,20 @@ class PyBulletEngine(Implementation):
 
         def build(cid: int) -> int:
             self._world(cid, dt, [0.0, 0.0, 0.0])
-            body = pb.createMultiBody(baseMass=p["mass"], baseCollisionShapeIndex=-1,
-                                      basePosition=y_up_to_z_up([*p["x0"], 0.0]),
-                                      baseOrientation=pb.getQuaternionFromAxisAngle(axis, p["angle0"]),
-                                      physicsClientId=cid)
+            body = pb.createMultiBody(
+                baseMass=p["mass"],
+                baseCollisionShapeIndex=-1,
+                basePosition=y_up_to_z_up([*p["x0"], 0.0]),
+                baseOrientation=pb.getQuaternionFromAxisAngle(axis, p["angle0"]),
+                physicsClientId=cid,
+            )
             self._undamped(cid, body, localInertiaDiagonal=[I, I, I])
-            pb.resetBaseVelocity(body, linearVelocity=y_up_to_z_up([*p["v0"], 0.0]),
-                                 angularVelocity=[p["omega0"] * a for a in axis], physicsClientId=cid)
+            pb.resetBaseVelocity(
+                body,
+                linearVelocity=y_up_to_z_up([*p["v0"], 0.0]),
+                angularVelocity=[p["omega0"] * a for a in axis],
+                physicsClientId=cid,
+            )
             return body
 
         apply_force, apply_torque = pb.applyExternalForce, pb.applyExternalTorque
@@ -314,8 +396,13 @@ class PyBulletEngine(Implementation):
                 if name in on:
                     apply_force(body, -1, f, r, LINK, physicsClientId=cid)
             apply_force(body, -1, [-kd * v[0], -kd * v[1], -kd * v[2]], x, WORLD, physicsClientId=cid)
-            apply_torque(body, -1, [tau0[0] - kd * w[0], tau0[1] - kd * w[1], tau0[2] - kd * w[2]], WORLD,
-                         physicsClientId=cid)
+            apply_torque(
+                body,
+                -1,
+                [tau0[0] - kd * w[0], tau0[1] - kd * w[1], tau0[2] - kd * w[2]],
+                WORLD,
+                physicsClientId=cid,
+            )
             step(physicsClientId=cid)
             return x, q, v, w
 
@@ -344,22 +431,45 @@ class PyBulletEngine(Implementation):
         pos = [z_up_to_y_up(row[1]) for row in rows]
         vel = [z_up_to_y_up(row[2]) for row in rows]
         omega = [z_up_to_y_up(row[4])[2] for row in rows]
-        traj = {"t": [row[0] * dt for row in rows], "position": pos, "velocity": vel,
-                "angle": [row[3] for row in rows], "angular_velocity": omega}
-        values = {"final_position": pos[-1], "final_velocity": vel[-1], "final_angle": traj["angle"][-1],
-                  "final_angular_velocity": omega[-1]}
+        traj = {
+            "t": [row[0] * dt for row in rows],
+            "position": pos,
+            "velocity": vel,
+            "angle": [row[3] for row in rows],
+            "angular_velocity": omega,
+        }
+        values = {
+            "final_position": pos[-1],
+            "final_velocity": vel[-1],
+            "final_angle": traj["angle"][-1],
+            "final_angular_velocity": omega[-1],
+        }
         config = self._base_config(dt, None)
-        config["localInertiaDiagonal"] = Setting([I, I, I], [0.0, 0.0, 0.0], "the scenario's moment of inertia"
-                                                 " (a body without a collision shape has none); isotropic, so it is"
-                                                 " I about the mapped plane normal")
-        notes = [self.INTEGRATOR_NOTE, self.MAPPING_NOTE,
-                 "engine forces: applyExternalForce(LINK_FRAME) at the slides' local points; drag −k_d·v at the"
-                 " centre of mass (WORLD_FRAME) and τ₀ − k_d·ω (applyExternalTorque, WORLD_FRAME) added by the"
-                 " adapter each step from the state before it, as the slides do",
-                 "engines are on for start ≤ t < end, evaluated at the start of each step",
-                 "the angle is read from the base quaternion every step and unwrapped"]
-        return self.result(request, values, trajectory=traj, config=config, notes=notes,
-                           wall_s=timer.wall_s, steps=request.steps)
+        config["localInertiaDiagonal"] = Setting(
+            [I, I, I],
+            [0.0, 0.0, 0.0],
+            "the scenario's moment of inertia"
+            " (a body without a collision shape has none); isotropic, so it is"
+            " I about the mapped plane normal",
+        )
+        notes = [
+            self.INTEGRATOR_NOTE,
+            self.MAPPING_NOTE,
+            "engine forces: applyExternalForce(LINK_FRAME) at the slides' local points; drag −k_d·v at the"
+            " centre of mass (WORLD_FRAME) and τ₀ − k_d·ω (applyExternalTorque, WORLD_FRAME) added by the"
+            " adapter each step from the state before it, as the slides do",
+            "engines are on for start ≤ t < end, evaluated at the start of each step",
+            "the angle is read from the base quaternion every step and unwrapped",
+        ]
+        return self.result(
+            request,
+            values,
+            trajectory=traj,
+            config=config,
+            notes=notes,
+            wall_s=timer.wall_s,
+            steps=request.steps,
+        )
 
     # -- the 3D rigid body ------------------------------------------------------------------
     def run_rigid_body_3d(self, request: Request) -> Result:
@@ -402,13 +512,25 @@ class PyBulletEngine(Implementation):
         traj = {"t": [k * dt for k in times], "omega_body": omega_body, "quaternion": quats}
         values = {"final_angular_velocity": omega_body[-1].tolist(), "final_quaternion": quats[-1].tolist()}
         config = self._base_config(dt, None)
-        config["localInertiaDiagonal"] = Setting(I, [0.0, 0.0, 0.0], "the scenario's principal moments (the box's"
-                                                 " inertia; a body without a collision shape has none)")
-        notes = [self.INTEGRATOR_NOTE,
-                 "no gravity and no ground: the scenario's world frame is PyBullet's own; quaternions are body →"
-                 " world as (w, x, y, z) with w ≥ 0"]
-        return self.result(request, values, trajectory=traj, config=config, notes=notes,
-                           wall_s=timer.wall_s, steps=request.steps)
+        config["localInertiaDiagonal"] = Setting(
+            I,
+            [0.0, 0.0, 0.0],
+            "the scenario's principal moments (the box's inertia; a body without a collision shape has none)",
+        )
+        notes = [
+            self.INTEGRATOR_NOTE,
+            "no gravity and no ground: the scenario's world frame is PyBullet's own; quaternions are body →"
+            " world as (w, x, y, z) with w ≥ 0",
+        ]
+        return self.result(
+            request,
+            values,
+            trajectory=traj,
+            config=config,
+            notes=notes,
+            wall_s=timer.wall_s,
+            steps=request.steps,
+        )
 
     # -- inertia -----------------------------------------------------------------------------
     def run_inertia(self, request: Request) -> Result:
@@ -442,5 +564,6 @@ class PyBulletEngine(Implementation):
                 f"PyBullet gives the capsule the inertia of its bounding box {extent[0]:g} × {extent[1]:g} ×"
                 f" {extent[2]:g} m (Bullet's btCapsuleShape::calculateLocalInertia is a box approximation):"
                 f" engine {diag[0]:.6g}, {diag[1]:.6g}, {diag[2]:.6g} kg·m² against the capsule's"
-                f" {own[0]:.6g}, {own[1]:.6g}, {own[2]:.6g} ({rel[0]:+.1%}, {rel[1]:+.1%}, {rel[2]:+.1%})")
+                f" {own[0]:.6g}, {own[1]:.6g}, {own[2]:.6g} ({rel[0]:+.1%}, {rel[1]:+.1%}, {rel[2]:+.1%})"
+            )
         return self.result(request, {"inertia_diagonal": diag}, notes=notes)

@@ -37,9 +37,11 @@ PLANAR_ONLY: dict[str, str] = {
 #: the polar moment of the body's projection onto the plane ⟂ a, a uniform lamina for these shapes
 PLANAR_SHAPES = ("disc", "ring", "rectangle", "rod", "box")
 
-SOLID_3D_WHY = ("pymunk is planar: the {shape}'s moments need a 3D mass distribution (its projections are"
-                " not uniform laminae), and pymunk's moment functions cover uniform circles, segments,"
-                " boxes and polygons only")
+SOLID_3D_WHY = (
+    "pymunk is planar: the {shape}'s moments need a 3D mass distribution (its projections are"
+    " not uniform laminae), and pymunk's moment functions cover uniform circles, segments,"
+    " boxes and polygons only"
+)
 
 
 def vec3(v: Any) -> list[float]:
@@ -71,7 +73,7 @@ class PymunkEngine(Implementation):
     VARIANTS: list[str] = []
 
     def version(self) -> str:
-        return f"pymunk {pymunk.version} (Chipmunk2D {pymunk.chipmunk_version.split('-')[0]})"
+        return f"pymunk {pymunk.version} (chipmunk {pymunk.chipmunk_version})"
 
     def supports(self, model: str, scenario: str | None = None) -> str | None:
         why = not_an_engine_model(model) or PLANAR_ONLY.get(model)
@@ -86,13 +88,17 @@ class PymunkEngine(Implementation):
     # -- common configuration ----------------------------------------------------------------
     @staticmethod
     def _gravity_setting(g: list[float]) -> dict[str, Setting]:
-        return {"space.gravity": Setting([g[0], g[1]], [0.0, 0.0], "the scenario's g (pymunk's default is none)")}
+        return {
+            "space.gravity": Setting([g[0], g[1]], [0.0, 0.0], "the scenario's g (pymunk's default is none)")
+        }
 
     @staticmethod
     def _integrator_note() -> str:
-        return ("pymunk moves positions with the old velocity, then updates velocities with the forces"
-                " accumulated before the step (explicit Euler on force laws): free fall ends ½|g|·t·dt"
-                " above the parabola, where the slides' semi-implicit Euler ends the same amount below")
+        return (
+            "pymunk moves positions with the old velocity, then updates velocities with the forces"
+            " accumulated before the step (explicit Euler on force laws): free fall ends ½|g|·t·dt"
+            " above the parabola, where the slides' semi-implicit Euler ends the same amount below"
+        )
 
     # -- particles ---------------------------------------------------------------------------
     def run_particle(self, request: Request) -> Result:
@@ -125,10 +131,21 @@ class PymunkEngine(Implementation):
                 times.append(k)
                 xs.append(body.position)
                 vs.append(body.velocity)
-        traj = {"t": [k * dt for k in times], "position": [vec3(x) for x in xs], "velocity": [vec3(v) for v in vs]}
+        traj = {
+            "t": [k * dt for k in times],
+            "position": [vec3(x) for x in xs],
+            "velocity": [vec3(v) for v in vs],
+        }
         values = {"final_position": traj["position"][-1], "final_velocity": traj["velocity"][-1]}
-        return self.result(request, values, trajectory=traj, config=self._gravity_setting(p["g"]),
-                           notes=[self._integrator_note()], wall_s=timer.wall_s, steps=request.steps)
+        return self.result(
+            request,
+            values,
+            trajectory=traj,
+            config=self._gravity_setting(p["g"]),
+            notes=[self._integrator_note()],
+            wall_s=timer.wall_s,
+            steps=request.steps,
+        )
 
     def run_bouncing_ball(self, request: Request) -> Result:
         """A circle of the scenario's radius (elasticity e) dropped on the ground y = 0, a static box whose
@@ -137,12 +154,16 @@ class PymunkEngine(Implementation):
         p = request.params
         planar(p, "x0", "v0", "g")
         dt, r, e = request.dt, float(p["radius"]), float(p["restitution"])
-        reach = abs(p["x0"][0]) + abs(p["v0"][0]) * request.duration + 10.0  # the ground under every x it reaches
+        reach = (
+            abs(p["x0"][0]) + abs(p["v0"][0]) * request.duration + 10.0
+        )  # the ground under every x it reaches
 
         def build() -> tuple[pymunk.Space, pymunk.Body]:
             space = pymunk.Space()
             space.gravity = (p["g"][0], p["g"][1])
-            ground = pymunk.Poly(space.static_body, [(-reach, -reach), (reach, -reach), (reach, 0.0), (-reach, 0.0)])
+            ground = pymunk.Poly(
+                space.static_body, [(-reach, -reach), (reach, -reach), (reach, 0.0), (-reach, 0.0)]
+            )
             ground.elasticity = 1.0
             body = pymunk.Body(1.0, pymunk.moment_for_circle(1.0, 0.0, r))
             body.position = (p["x0"][0], p["x0"][1] + r)  # x0 is the lowest point; the body is its centre
@@ -169,23 +190,41 @@ class PymunkEngine(Implementation):
                     xs.append(pos)
                     vs.append(vel)
         n = p["n_apex"]
-        traj = {"t": [k * dt for k in times], "position": [[x.x, x.y - r, 0.0] for x in xs],
-                "velocity": [vec3(v) for v in vs]}
-        values = {"apex_heights": track.apex_heights[:n], "impact_times": track.impact_times[:n],
-                  "final_position": traj["position"][-1], "final_velocity": traj["velocity"][-1]}
+        traj = {
+            "t": [k * dt for k in times],
+            "position": [[x.x, x.y - r, 0.0] for x in xs],
+            "velocity": [vec3(v) for v in vs],
+        }
+        values = {
+            "apex_heights": track.apex_heights[:n],
+            "impact_times": track.impact_times[:n],
+            "final_position": traj["position"][-1],
+            "final_velocity": traj["velocity"][-1],
+        }
         config = {
             **self._gravity_setting(p["g"]),
             "ball.elasticity": Setting(e, 0.0, "the scenario's restitution e"),
-            "ground.elasticity": Setting(1.0, 0.0, "pymunk multiplies the two shapes' elasticities: ball e × ground 1 = e"),
+            "ground.elasticity": Setting(
+                1.0, 0.0, "pymunk multiplies the two shapes' elasticities: ball e × ground 1 = e"
+            ),
         }
-        notes = [self._integrator_note(),
-                 f"heights are of the ball's lowest point (centre − radius {r:g} m); the ground is a static box"
-                 " with its top face on y = 0, as deep as it is wide (a half-space: a zero-thickness segment lets"
-                 " a fast ball pass through it within one step)",
-                 "collision_slop (0.1, pymunk's default) and collision_bias left as they are: contact position"
-                 " correction in Chipmunk uses a separate bias velocity, which adds no energy to the bounce"]
-        return self.result(request, values, trajectory=traj, config=config, notes=notes,
-                           wall_s=timer.wall_s, steps=request.steps)
+        notes = [
+            self._integrator_note(),
+            f"heights are of the ball's lowest point (centre − radius {r:g} m); the ground is a static box"
+            " with its top face on y = 0, as deep as it is wide (a half-space: a zero-thickness segment lets"
+            " a fast ball pass through it within one step)",
+            "collision_slop (0.1, pymunk's default) and collision_bias left as they are: contact position"
+            " correction in Chipmunk uses a separate bias velocity, which adds no energy to the bounce",
+        ]
+        return self.result(
+            request,
+            values,
+            trajectory=traj,
+            config=config,
+            notes=notes,
+            wall_s=timer.wall_s,
+            steps=request.steps,
+        )
 
     # -- the 2D rigid body -------------------------------------------------------------------
     def run_rigid_body_2d(self, request: Request) -> Result:
@@ -227,17 +266,29 @@ class PymunkEngine(Implementation):
                 step_once(space, body, k)
                 if k + 1 in samples:
                     rows.append((k + 1, body.position, body.velocity, body.angle, body.angular_velocity))
-        traj = {"t": [row[0] * dt for row in rows], "position": [vec3(row[1]) for row in rows],
-                "velocity": [vec3(row[2]) for row in rows], "angle": [float(row[3]) for row in rows],
-                "angular_velocity": [float(row[4]) for row in rows]}
-        values = {"final_position": traj["position"][-1], "final_velocity": traj["velocity"][-1],
-                  "final_angle": traj["angle"][-1], "final_angular_velocity": traj["angular_velocity"][-1]}
-        notes = [self._integrator_note(),
-                 "engine forces via Body.apply_force_at_local_point at the slides' local points; drag −k_d·v"
-                 " (at the centre of mass) and −k_d·ω, and the applied torque, added by the adapter each step"
-                 " from the state before the step, as the slides do; space.damping left at 1.0 (none)",
-                 "engines are on for start ≤ t < end, evaluated at the start of each step"]
-        return self.result(request, values, trajectory=traj, notes=notes, wall_s=timer.wall_s, steps=request.steps)
+        traj = {
+            "t": [row[0] * dt for row in rows],
+            "position": [vec3(row[1]) for row in rows],
+            "velocity": [vec3(row[2]) for row in rows],
+            "angle": [float(row[3]) for row in rows],
+            "angular_velocity": [float(row[4]) for row in rows],
+        }
+        values = {
+            "final_position": traj["position"][-1],
+            "final_velocity": traj["velocity"][-1],
+            "final_angle": traj["angle"][-1],
+            "final_angular_velocity": traj["angular_velocity"][-1],
+        }
+        notes = [
+            self._integrator_note(),
+            "engine forces via Body.apply_force_at_local_point at the slides' local points; drag −k_d·v"
+            " (at the centre of mass) and −k_d·ω, and the applied torque, added by the adapter each step"
+            " from the state before the step, as the slides do; space.damping left at 1.0 (none)",
+            "engines are on for start ≤ t < end, evaluated at the start of each step",
+        ]
+        return self.result(
+            request, values, trajectory=traj, notes=notes, wall_s=timer.wall_s, steps=request.steps
+        )
 
     # -- inertia -----------------------------------------------------------------------------
     def run_inertia(self, request: Request) -> Result:
@@ -263,11 +314,19 @@ class PymunkEngine(Implementation):
             along = pymunk.moment_for_segment(m, (0.0, -half), (0.0, half), 0.0)
             end_on = pymunk.moment_for_segment(m, (0.0, 0.0), (0.0, 0.0), 0.0)
             diag = [along, along, end_on]
-            notes.append("rod along z: I_xx and I_yy are moment_for_segment of the rod seen in the y–z and x–z"
-                         " planes; I_zz is moment_for_segment of its projection onto x–y, a point")
+            notes.append(
+                "rod along z: I_xx and I_yy are moment_for_segment of the rod seen in the y–z and x–z"
+                " planes; I_zz is moment_for_segment of its projection onto x–y, a point"
+            )
         else:  # box
             a, b, c = p["size"]
-            diag = [pymunk.moment_for_box(m, (b, c)), pymunk.moment_for_box(m, (a, c)), pymunk.moment_for_box(m, (a, b))]
-            notes.append("box a×b×c: each I_aa is moment_for_box of its projection onto the plane ⟂ a (a uniform"
-                         " rectangle), since I_aa = ∫ (r² − r_a²) dm depends only on that projection")
+            diag = [
+                pymunk.moment_for_box(m, (b, c)),
+                pymunk.moment_for_box(m, (a, c)),
+                pymunk.moment_for_box(m, (a, b)),
+            ]
+            notes.append(
+                "box a×b×c: each I_aa is moment_for_box of its projection onto the plane ⟂ a (a uniform"
+                " rectangle), since I_aa = ∫ (r² − r_a²) dm depends only on that projection"
+            )
         return self.result(request, {"inertia_diagonal": [float(x) for x in diag]}, notes=notes)

@@ -30,22 +30,30 @@ pb = pa.pb
 pytestmark = pytest.mark.engine
 
 UNSUPPORTED = {
-    "inertia_shell": "hollow", "inertia_disc": "planar laminae", "inertia_ring": "planar laminae",
-    "inertia_rectangle": "planar laminae", "inertia_rod": "zero-radius",
-    "time_dilation": "not a physics-engine model", "light_clock": "not a physics-engine model",
-    "stopwatch": "not a physics-engine model", "center_of_mass": "not a physics-engine model",
+    "inertia_shell": "hollow",
+    "inertia_disc": "planar laminae",
+    "inertia_ring": "planar laminae",
+    "inertia_rectangle": "planar laminae",
+    "inertia_rod": "zero-radius",
+    "time_dilation": "not a physics-engine model",
+    "light_clock": "not a physics-engine model",
+    "stopwatch": "not a physics-engine model",
+    "center_of_mass": "not a physics-engine model",
     "newton_second_law": "not a physics-engine model",
 }
 G = 9.8  # m/s², the catalog's |g|
 
 
-def _run(scenario: str, dt: float | None = None, duration: float | None = None, overrides: dict | None = None):
+def _run(
+    scenario: str, dt: float | None = None, duration: float | None = None, overrides: dict | None = None
+):
     """(request, result) straight from the adapter, without evaluating a truth."""
     req = catalog.get(scenario).request(dt=dt, duration=duration, overrides=overrides)
     return req, get_engine("pybullet").run(req)
 
 
 # -- what PyBullet can and cannot run -----------------------------------------------------------
+
 
 @pytest.mark.parametrize("scenario", sorted(UNSUPPORTED))
 def test_unsupported_cells_say_why(scenario):
@@ -87,8 +95,9 @@ def test_the_defaults_named_in_the_config_are_pybullets():
         assert params["fixedTimeStep"] == pytest.approx(1 / 240) and params["numSolverIterations"] == 50
         pb.setTimeStep(1e-3, physicsClientId=cid)
         pb.setGravity(0, 0, -9.8, physicsClientId=cid)
-        body = pb.createMultiBody(baseMass=1.0, baseCollisionShapeIndex=-1, basePosition=[0, 0, 1],
-                                  physicsClientId=cid)
+        body = pb.createMultiBody(
+            baseMass=1.0, baseCollisionShapeIndex=-1, basePosition=[0, 0, 1], physicsClientId=cid
+        )
         pb.resetBaseVelocity(body, linearVelocity=[0, 0, 3], physicsClientId=cid)
         for _ in range(1000):
             pb.stepSimulation(physicsClientId=cid)
@@ -105,14 +114,19 @@ def test_two_fresh_runs_are_bitwise_equal():
 def test_cli_json_is_clean_of_the_banner():
     """PyBullet writes 'pybullet build time: …' on C-level stderr at import: silenced, so stdout is one
     JSON document and stderr is empty."""
-    proc = subprocess.run([sys.executable, "-m", "pbm.cli", "run", "free_fall", "--engine", "pybullet", "--json"],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pbm.cli", "run", "free_fall", "--engine", "pybullet", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["status"] == "ok"
     assert "build time" not in proc.stderr and "build time" not in proc.stdout
 
 
 # -- free fall: the slides' signature ----------------------------------------------------------
+
 
 @pytest.mark.parametrize("scenario", ["free_fall", "projectile"])
 def test_free_fall_is_half_g_t_dt_below_the_parabola(scenario):
@@ -157,6 +171,7 @@ def test_explosion_every_particle_is_the_slides_scheme():
 
 # -- the bouncing ball ------------------------------------------------------------------------
 
+
 def _impact_bound(n: int, dt: float) -> float:
     """Impact-time error of PyBullet's contact after n impacts: ≤ n(n + 1)·dt.
 
@@ -188,11 +203,16 @@ def test_bounce_follows_e(dt):
         assert key in rec["config"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "PyBullet's impact times drift by ≈ n(n − 1)·dt, past the record's 2n·dt: the rebound is e × the approach"
-    " speed after one more step of gravity, so each flight is ≈ 2e·dt too long and the excess compounds;"
-    " measured 19.8·dt at dt = 1e-3 (0.0198 s against the bound 0.010 s) and 20.6·dt at 5e-4 — first order,"
-    " but with a larger constant than the record's bound allows"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "PyBullet's impact times drift by ≈ n(n − 1)·dt, past the record's 2n·dt: the rebound is e × the"
+        " approach speed after one more step of gravity, so each flight is ≈ 2e·dt too long and the excess"
+        " compounds; measured 19.8·dt at dt = 1e-3 (0.0198 s against the bound 0.010 s) and 20.6·dt at 5e-4:"
+        " first order,"
+        " but with a larger constant than the record's bound allows"
+    ),
+)
 def test_bounce_record_passes():
     rec = run_case("bouncing_ball", "pybullet", trajectories=False)
     assert rec["passed"], [c for c in rec["checks"] if not c["passed"]]
@@ -243,6 +263,7 @@ def test_restitution_threshold_stops_a_slow_bounce_at_its_default():
 
 # -- inertia from geometry -----------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("scenario", ["inertia_sphere", "inertia_box", "inertia_cylinder"])
 def test_primitive_inertia_is_exact(scenario):
     """Bullet's sphere (2/5 m r²), box (m(b² + c²)/12 …) and cylinder (¼mr² + 1/12 ml², ½mr²) are the
@@ -266,13 +287,16 @@ def test_capsule_inertia_is_its_bounding_box():
     assert np.all(np.abs(got - box) <= 8 * np.finfo(np.float32).eps * box)
     assert rec["status"] == "ok" and not rec["passed"]
     own = np.asarray(rec["truth"]["inertia_diagonal"])
-    assert rec["metrics"]["inertia_rel_error_max"] == pytest.approx(np.abs(box - own).max() / own.max(), rel=1e-6)
+    assert rec["metrics"]["inertia_rel_error_max"] == pytest.approx(
+        np.abs(box - own).max() / own.max(), rel=1e-6
+    )
     note = " ".join(rec["notes"])
     assert "bounding box" in note and f"{got[0]:.6g}" in note
     assert all(f"{x:+.1%}" in note for x in (got - own) / own)
 
 
 # -- the 2D rigid body: the slides' scheme -------------------------------------------------------
+
 
 @pytest.mark.parametrize("scenario", ["hovercraft_straight", "hovercraft_turn", "constant_torque_spin"])
 def test_rigid_body_records_pass(scenario):
@@ -295,6 +319,7 @@ def test_rigid_body_is_the_slides_scheme_to_rounding():
 
 
 # -- the torque-free 3D body -------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("scenario", ["torque_free_stable", "torque_free_tumbling"])
 def test_torque_free_records_pass(scenario):

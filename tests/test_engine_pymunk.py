@@ -25,21 +25,41 @@ from reference_impl.rigid2d import SLIDES_ENGINES, engines_on_at, rotation  # no
 pytestmark = pytest.mark.engine
 
 UNSUPPORTED = {
-    "particle_explosion": "planar", "torque_free_stable": "planar", "torque_free_tumbling": "planar",
-    "inertia_sphere": "planar", "inertia_cylinder": "planar", "inertia_capsule": "planar", "inertia_shell": "planar",
-    "time_dilation": "not a physics-engine model", "light_clock": "not a physics-engine model",
-    "stopwatch": "not a physics-engine model", "center_of_mass": "not a physics-engine model",
+    "particle_explosion": "planar",
+    "torque_free_stable": "planar",
+    "torque_free_tumbling": "planar",
+    "inertia_sphere": "planar",
+    "inertia_cylinder": "planar",
+    "inertia_capsule": "planar",
+    "inertia_shell": "planar",
+    "time_dilation": "not a physics-engine model",
+    "light_clock": "not a physics-engine model",
+    "stopwatch": "not a physics-engine model",
+    "center_of_mass": "not a physics-engine model",
     "newton_second_law": "not a physics-engine model",
 }
-SUPPORTED = ["free_fall", "projectile", "bouncing_ball", "hovercraft_straight", "hovercraft_turn",
-             "constant_torque_spin", "inertia_disc", "inertia_ring", "inertia_rectangle", "inertia_rod", "inertia_box"]
+SUPPORTED = [
+    "free_fall",
+    "projectile",
+    "bouncing_ball",
+    "hovercraft_straight",
+    "hovercraft_turn",
+    "constant_torque_spin",
+    "inertia_disc",
+    "inertia_ring",
+    "inertia_rectangle",
+    "inertia_rod",
+    "inertia_box",
+]
 
 #: ‖J‖∞ of the rigid-body ODE y = (x, y, Ω, vx, vy, ω): the v̇ rows have |∂(R(Ω)Σf)/∂Ω|/m ≤ 2 N/kg (two
 #: 1 N engines at most on) plus k/m = 0.5 s⁻¹, the ω̇ row k/I ≤ 0.5 s⁻¹, the ẋ rows 1: ‖J‖∞ ≤ 2.5 s⁻¹.
 RIGID2D_J = 2.5
 
 
-def _run(scenario: str, dt: float | None = None, duration: float | None = None, overrides: dict | None = None):
+def _run(
+    scenario: str, dt: float | None = None, duration: float | None = None, overrides: dict | None = None
+):
     """(request, result) straight from the adapter, without evaluating a truth."""
     req = catalog.get(scenario).request(dt=dt, duration=duration, overrides=overrides)
     return req, get_engine("pymunk").run(req)
@@ -72,12 +92,15 @@ def rigid2d_errors(req, res) -> dict[str, tuple[np.ndarray, slice]]:
         "position": (np.asarray(tj["position"])[:, :2] - tr.series["position"][:, :2], slice(0, 2)),
         "angle": (np.asarray(tj["angle"])[:, None] - tr.series["angle"][:, None], slice(2, 3)),
         "velocity": (np.asarray(tj["velocity"])[:, :2] - tr.series["velocity"][:, :2], slice(3, 5)),
-        "angular_velocity": ((np.asarray(tj["angular_velocity"]) - tr.series["angular_velocity"])[:, None],
-                             slice(5, 6)),
+        "angular_velocity": (
+            (np.asarray(tj["angular_velocity"]) - tr.series["angular_velocity"])[:, None],
+            slice(5, 6),
+        ),
     }
 
 
 # -- what pymunk can and cannot run ------------------------------------------------------------
+
 
 @pytest.mark.parametrize("scenario", sorted(UNSUPPORTED))
 def test_unsupported_cells_say_why(scenario):
@@ -108,8 +131,12 @@ def test_bad_schedule_is_a_one_line_input_error():
 
 def test_version_settings_and_timing_are_reported():
     req, res = _run("bouncing_ball", duration=0.5)
-    assert res.engine == "pymunk" and res.engine_version.startswith(f"pymunk {pymunk.version} (Chipmunk2D ")
-    assert res.config["space.gravity"].value == [0.0, -9.8] and res.config["space.gravity"].default == [0.0, 0.0]
+    assert res.engine == "pymunk"
+    assert res.engine_version == f"pymunk {pymunk.version} (chipmunk {pymunk.chipmunk_version})"
+    assert res.config["space.gravity"].value == [0.0, -9.8] and res.config["space.gravity"].default == [
+        0.0,
+        0.0,
+    ]
     assert res.config["ball.elasticity"].value == 0.9 and res.config["ground.elasticity"].value == 1.0
     assert res.steps == req.steps == 500 and res.wall_s > 0
     assert any("explicit Euler" in n for n in res.notes)
@@ -125,6 +152,7 @@ def test_two_fresh_runs_are_bitwise_equal():
 
 
 # -- free fall: pymunk's signature -------------------------------------------------------------
+
 
 @pytest.mark.parametrize("scenario", ["free_fall", "projectile"])
 def test_free_fall_is_half_g_t_dt_above_the_parabola(scenario):
@@ -167,6 +195,7 @@ def test_free_fall_records_pass(scenario):
 
 # -- the bouncing ball ------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("dt", [1e-3, 5e-4])
 def test_bounce_apexes_follow_e(dt):
     """Apex n against e^(2n)·h₀ within 2n·v₁·dt (comparisons.truths.bounce: the impact found up to one
@@ -184,8 +213,10 @@ def test_bounce_apexes_follow_e(dt):
 
 # -- inertia: pymunk's moment functions ---------------------------------------------------------
 
-@pytest.mark.parametrize("scenario", ["inertia_disc", "inertia_ring", "inertia_rectangle", "inertia_rod",
-                                      "inertia_box"])
+
+@pytest.mark.parametrize(
+    "scenario", ["inertia_disc", "inertia_ring", "inertia_rectangle", "inertia_rod", "inertia_box"]
+)
 def test_moment_functions_are_exact(scenario):
     """moment_for_circle/box/segment are the closed forms of thin uniform shapes; evaluated in double
     precision they meet the record's 1e-12 relative bound (a few ulps).  For the box and the rod each
@@ -197,6 +228,7 @@ def test_moment_functions_are_exact(scenario):
 
 
 # -- the 2D rigid body ---------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("scenario", ["hovercraft_straight", "hovercraft_turn", "constant_torque_spin"])
 def test_rigid_body_error_is_explicit_eulers_leading_term(scenario):
@@ -215,7 +247,9 @@ def test_rigid_body_error_is_explicit_eulers_leading_term(scenario):
         bound = rho * dt * np.linalg.norm(lead, axis=1).max() + theory.roundoff(req.steps, scale)
         assert np.linalg.norm(err - dt * lead, axis=1).max() <= bound, key
         gap = dt * np.linalg.norm(semi[:, cols] - lead, axis=1).max()
-        if gap > 4 * bound:  # the schemes differ here by more than both allowances: the semi-implicit term misses
+        if (
+            gap > 4 * bound
+        ):  # the schemes differ here by more than both allowances: the semi-implicit term misses
             assert np.linalg.norm(err - dt * semi[:, cols], axis=1).max() > bound, key
 
 
@@ -237,7 +271,9 @@ def test_rigid_body_is_explicit_euler_to_rounding():
     tol = theory.roundoff(req.steps, float(np.abs(x).max() + np.abs(v).max() + abs(ang)))
     assert np.abs(np.asarray(res.values["final_position"][:2]) - x).max() <= tol
     assert np.abs(np.asarray(res.values["final_velocity"][:2]) - v).max() <= tol
-    assert abs(res.values["final_angle"] - ang) <= tol and abs(res.values["final_angular_velocity"] - w) <= tol
+    assert (
+        abs(res.values["final_angle"] - ang) <= tol and abs(res.values["final_angular_velocity"] - w) <= tol
+    )
 
 
 @pytest.mark.parametrize("scenario", ["hovercraft_straight", "constant_torque_spin"])
@@ -249,10 +285,15 @@ def test_rigid_body_records_pass(scenario):
     assert rec["status"] == "ok" and rec["passed"], [c for c in rec["checks"] if not c["passed"]]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "pymunk is explicit Euler, not the slides' semi-implicit Euler: on hovercraft_turn (dt = 1e-3) its"
-    " position error peaks at 4.01e-3 m against the record's semi-implicit bound 3.83e-3 m (dt·max|e₁| ×1.25);"
-    " the error is explicit Euler's own leading term to 0.05 % (test_rigid_body_error_is_explicit_eulers_leading_term)"))
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "pymunk is explicit Euler, not the slides' semi-implicit Euler: on hovercraft_turn (dt = 1e-3) its"
+        " position error peaks at 4.01e-3 m against the record's semi-implicit bound 3.83e-3 m"
+        " (dt·max|e₁| ×1.25); the error is explicit Euler's own leading term to 0.05 %"
+        " (test_rigid_body_error_is_explicit_eulers_leading_term)"
+    ),
+)
 def test_hovercraft_turn_record_passes():
     rec = run_case("hovercraft_turn", "pymunk", trajectories=False)
     assert rec["status"] == "ok" and rec["passed"], [c for c in rec["checks"] if not c["passed"]]
@@ -261,8 +302,12 @@ def test_hovercraft_turn_record_passes():
 def test_first_order_convergence_on_the_turn():
     """e(dt) = dt·e₁(1 + ρ(dt)) with |ρ| ≤ 25·dt·‖J‖ (the theory's allowance, above), so the halving
     ratio e(dt)/e(dt/2) lies in 2(1 − ρ)/(1 + ρ) … 2(1 + ρ)/(1 − ρ) with ρ at the larger dt."""
-    errs = {dt: run_case("hovercraft_turn", "pymunk", dt=dt, trajectories=False)["metrics"]["position_error_final"]
-            for dt in (2e-3, 1e-3)}
+    errs = {
+        dt: run_case("hovercraft_turn", "pymunk", dt=dt, trajectories=False)["metrics"][
+            "position_error_final"
+        ]
+        for dt in (2e-3, 1e-3)
+    }
     rho = _remainder_allowance(2e-3, RIGID2D_J)
     ratio = errs[2e-3] / errs[1e-3]
     assert 2 * (1 - rho) / (1 + rho) <= ratio <= 2 * (1 + rho) / (1 - rho), ratio
