@@ -75,7 +75,7 @@ from pbm.errors import ScenarioError
 from pbm.protocol import Implementation, Request, Result, Setting, StepTimer, Unsupported
 from reference_impl.rigid2d import SLIDES_ENGINES
 
-from .common import BounceTracker, not_an_engine_model, sample_gaps, y_up_to_z_up, z_up_to_y_up
+from .common import BounceTracker, not_an_engine_model, sample_gaps, y_up_to_z_up
 
 #: variant → MJCF integrator name
 INTEGRATORS: dict[str, str] = {"euler": "Euler", "rk4": "RK4", "implicit": "implicit",
@@ -205,14 +205,13 @@ def _step(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
 
 
 def _warm_up(model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> None:
-    """Step a throwaway copy of ``data`` (same model, same initial state), untimed."""
-    scratch = mujoco.MjData(model)
-    scratch.qpos[:] = data.qpos
-    scratch.qvel[:] = data.qvel
-    scratch.ctrl[:] = data.ctrl
-    scratch.qfrc_applied[:] = data.qfrc_applied
+    """Step ``data`` itself up to WARM_UP_STEPS steps, untimed, then put it back as it was: mj_resetData
+    (time, warm starts, warnings) and the initial state.  No second MjData is allocated."""
+    state = data.qpos.copy(), data.qvel.copy(), data.ctrl.copy(), data.qfrc_applied.copy()
     with mujoco_warnings():  # the timed run repeats these steps and reports its own warnings
-        _step(model, scratch, min(WARM_UP_STEPS, steps))
+        _step(model, data, min(WARM_UP_STEPS, steps))
+    mujoco.mj_resetData(model, data)
+    data.qpos[:], data.qvel[:], data.ctrl[:], data.qfrc_applied[:] = state
 
 
 @contextmanager
@@ -228,9 +227,17 @@ def mujoco_warnings() -> Iterator[list[str]]:
         mujoco.set_mju_user_warning(previous)
 
 
-def _y_up(v: Any) -> list[float]:
-    """z_up_to_y_up, without negative zeros."""
-    return [c + 0.0 for c in z_up_to_y_up(v)]
+def rows_y_up(a: np.ndarray) -> np.ndarray:
+    """Rows (X, Y, Z) of a z-up engine as the scenario's (X, Z, −Y): a permutation and a sign (exact, and
+    a non-finite component stays in its own column), negative zeros cleared."""
+    a = np.asarray(a, dtype=float)
+    return np.column_stack([a[:, 0], a[:, 2], -a[:, 1]]) + 0.0
+
+
+def rows_z_up(a: np.ndarray) -> np.ndarray:
+    """Rows (x, y, z) of the scenario as MuJoCo's (x, −z, y)."""
+    a = np.asarray(a, dtype=float)
+    return np.column_stack([a[:, 0], -a[:, 2], a[:, 1]])
 
 
 class MujocoEngine(Implementation):
@@ -286,8 +293,8 @@ class MujocoEngine(Implementation):
         model = mujoco.MjModel.from_xml_string(xml)
         return model, mujoco.MjData(model)
 
-    def _sampled(self, request: Request, model: mujoco.MjModel, data: mujoco.MjData,
-                 before_gap: Any = None) -> tuple[list[np.ndarray], list[np.ndarray], float]:
+    def _sampled(self, request: Request, model: mujoco.MjModel,
+                 data: mujoco.MjData) -> tuple[list[np.ndarray], list[np.ndarray], float]:
         """Step to each sample step, copying qpos and qvel there; returns (qpos list, qvel list, wall s)."""
         _warm_up(model, data, request.steps)
         qs, vs = [data.qpos.copy()], [data.qvel.copy()]
@@ -320,8 +327,8 @@ class MujocoEngine(Implementation):
         data.qpos[0:3] = y_up_to_z_up(p["x0"])
         data.qvel[0:3] = y_up_to_z_up(p["v0"])
         qs, vs, wall = self._sampled(request, model, data)
-        pos = [_y_up(q[0:3]) for q in qs]
-        vel = [_y_up(v[0:3]) for v in vs]
+        pos = rows_y_up(np.asarray(qs)[:, 0:3]).tolist()
+        vel = rows_y_up(np.asarray(vs)[:, 0:3]).tolist()
         traj = {"t": request.sample_times().tolist(), "position": pos, "velocity": vel}
         values = {"final_position": pos[-1], "final_velocity": vel[-1]}
         return self.result(request, values, trajectory=traj, config=self._common_config(request.dt, gravity, gwhy),
@@ -334,25 +341,30 @@ class MujocoEngine(Implementation):
         n = len(v0)
         gravity, gwhy = self._gravity(p["g"])
         bodies = "".join(self._free_body(f"p{i}", 1.0) for i in range(n))
-        xml = (f'<mujoco model="pbm-particle_system">{self._option(request.dt, gravity, NO_CONTACT)}'
-               f"<worldbody>{bodies}</worldbody></mujoco>")
+        arena_mb = max(1, math.ceil(n / 1000))  # ~100 bytes per body are used; MuJoCo's default grows as nv²
+        xml = (f'<mujoco model="pbm-particle_system"><size memory="{arena_mb}M"/>'
+               f"{self._option(request.dt, gravity, NO_CONTACT)}<worldbody>{bodies}</worldbody></mujoco>")
         model, data = self._compile(xml)
         qpos = data.qpos.reshape(n, 7)
         qpos[:, 0:3] = y_up_to_z_up(p["x0"])
         qvel = data.qvel.reshape(n, 6)
-        qvel[:, 0:3] = v0 @ np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # (x, y, z) ↦ (x, −z, y)
+        qvel[:, 0:3] = rows_z_up(v0)
         _warm_up(model, data, request.steps)
         timer = StepTimer()
         with timer:
             mujoco.mj_step(model, data, nstep=request.steps)
             final = data.qpos.reshape(n, 7)[:, 0:3].copy()
             final_v = data.qvel.reshape(n, 6)[:, 0:3].copy()
-        to_y_up = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # (X, Y, Z) ↦ (X, Z, −Y)
-        x, v = final @ to_y_up + 0.0, final_v @ to_y_up + 0.0
+        x, v = rows_y_up(final), rows_y_up(final_v)
         values = {"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
                   "final_positions": x.tolist()}
-        return self.result(request, values, config=self._common_config(request.dt, gravity, gwhy),
-                           notes=[self._integrator_note()], wall_s=timer.wall_s, steps=request.steps)
+        cfg = self._common_config(request.dt, gravity, gwhy)
+        cfg["size.memory"] = Setting(f"{arena_mb}M", "MuJoCo's estimate",
+                                     "the default arena grows with the square of the degrees of freedom (1.8 GB"
+                                     " reserved for 1000 free bodies, allocation failure at 10 000); n free bodies"
+                                     " use about 100 bytes each")
+        return self.result(request, values, config=cfg, notes=[self._integrator_note()], wall_s=timer.wall_s,
+                           steps=request.steps)
 
     def _integrator_note(self) -> str:
         return {
@@ -395,8 +407,8 @@ class MujocoEngine(Implementation):
                 if k in samples:
                     qs.append(qpos.copy())
                     vs.append(qvel.copy())
-        pos = [_y_up([q[0], q[1], q[2] - r]) for q in qs]
-        vel = [_y_up(v[0:3]) for v in vs]
+        pos = rows_y_up(np.asarray(qs)[:, 0:3] - [0.0, 0.0, r]).tolist()
+        vel = rows_y_up(np.asarray(vs)[:, 0:3]).tolist()
         n_apex = int(p["n_apex"])
         values = {"apex_heights": tracker.apex_heights[:n_apex], "impact_times": tracker.impact_times[:n_apex],
                   "final_position": pos[-1], "final_velocity": vel[-1]}

@@ -77,6 +77,16 @@ def test_two_fresh_runs_are_bitwise_equal():
     assert a.values == b.values
 
 
+@pytest.mark.parametrize("scenario", ["bouncing_ball", "hovercraft_turn", "torque_free_tumbling"])
+def test_warm_up_changes_no_number(scenario, monkeypatch):
+    """The warm-up steps the run's own MjData, then mj_resetData and the initial state put it back: the
+    timed run must be bitwise the run without a warm-up (contact warm starts included)."""
+    warm = _run(scenario, "mujoco", duration=1.0)[1]
+    monkeypatch.setattr(ma, "WARM_UP_STEPS", 0)
+    cold = _run(scenario, "mujoco", duration=1.0)[1]
+    assert warm.values == cold.values and warm.trajectory == cold.trajectory
+
+
 def test_bad_schedule_is_a_one_line_input_error():
     bad = [{"start": 0.0, "end": 1.0, "engines": ["WARP_DRIVE"]}]
     with pytest.raises(PbmError, match="unknown hovercraft engine 'WARP_DRIVE'"):
