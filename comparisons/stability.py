@@ -258,15 +258,24 @@ def naive_dilation(interval_s: float, v_m_s: float) -> dict[str, Any]:
 
 # -- bisection for the largest stable dt ----------------------------------------------------------
 
+def dt_grid(lo: float, hi: float, ratio: float) -> list[float]:
+    """Geometric grid lo … hi with neighbours at most ``ratio`` apart, the same for every engine (so the
+    truths of probes at the same dt are computed once and shared through the truth cache)."""
+    n = max(1, math.ceil(math.log(hi / lo) / math.log(ratio) - 1e-9))
+    return [lo * (hi / lo) ** (i / n) for i in range(n)] + [hi]
+
+
 def largest_stable_dt(survives: Callable[[float], bool | None], lo: float, hi: float, ratio: float = 1.05,
                       max_probes: int = 14) -> dict[str, Any]:
-    """Largest dt in [lo, hi] with ``survives(dt)`` true, by bisection in log dt to hi/lo ≤ ``ratio``.
+    """Largest dt in [lo, hi] with ``survives(dt)`` true: binary search on :func:`dt_grid` (log-spaced, so
+    bisection in log dt) down to neighbours ``ratio`` apart, or ``max_probes`` runs.
 
     Returns ``{dt, kind, bracket, probes}``: kind ``at_least`` (survives at hi: the answer is ≥ hi),
     ``below`` (fails already at lo: < lo), ``bracket`` (largest surviving probe, smallest failing one)
     or ``unknown`` (a probe could not run).  ``probes`` is the trail [(dt, survived)], in order.
     """
     probes: list[tuple[float, bool | None]] = []
+    grid = dt_grid(lo, hi, ratio)
 
     def probe(dt: float) -> bool | None:
         s = survives(dt)
@@ -283,14 +292,14 @@ def largest_stable_dt(survives: Callable[[float], bool | None], lo: float, hi: f
         return {"dt": None, "kind": "unknown", "bracket": [None, hi], "probes": probes}
     if not s_lo:
         return {"dt": lo, "kind": "below", "bracket": [None, lo], "probes": probes}
-    a, b = lo, hi
-    while b / a > ratio and len(probes) < max_probes:
-        mid = math.sqrt(a * b)
-        s = probe(mid)
+    a, b = 0, len(grid) - 1  # survives at grid[a], fails at grid[b]
+    while b - a > 1 and len(probes) < max_probes:
+        mid = (a + b) // 2
+        s = probe(grid[mid])
         if s is None:
-            return {"dt": a, "kind": "unknown", "bracket": [a, b], "probes": probes}
+            return {"dt": grid[a], "kind": "unknown", "bracket": [grid[a], grid[b]], "probes": probes}
         a, b = (mid, b) if s else (a, mid)
-    return {"dt": a, "kind": "bracket", "bracket": [a, b], "probes": probes}
+    return {"dt": grid[a], "kind": "bracket", "bracket": [grid[a], grid[b]], "probes": probes}
 
 
 # -- one hard case on one engine (a picklable task for pbm.executor.run_all) -------------------------
@@ -309,7 +318,8 @@ def run_hard_case(scenario: str, engine: Any, bisect: dict[str, Any] | None, iso
                   truth_cache: str | None = None, timeout_s: float = 120.0) -> dict[str, Any]:
     """Run a hard case at its own dt (or over its speeds) and, where it has a ``dt_range``, bisect.
 
-    ``bisect``: None (no bisection) or ``{ratio, max_probes}``.  Returns ``{scenario, engine, kind,
+    ``bisect``: None (no bisection) or ``{ratio, max_probes, max_steps}``; probes that would take more than
+    ``max_steps`` steps are not run (the range's lower end is raised to duration / max_steps).  Returns ``{scenario, engine, kind,
     survive, survived, runs: [...], largest_stable_dt}``; ``survived`` is None where the engine cannot
     run the case.
     """
@@ -336,14 +346,23 @@ def run_hard_case(scenario: str, engine: Any, bisect: dict[str, Any] | None, iso
     out["status"] = out["runs"][0]["status"] if out["runs"] else "unsupported"
     dt_range = hc.get("dt_range")
     if dt_range and bisect is not None and out["survived"] is not None:
+        nominal = {r["dt"]: r["survived"] for r in out["runs"] if r.get("dt")}
+        lo, hi = float(dt_range[0]), float(dt_range[1])
+        max_steps = bisect.get("max_steps")
+        if max_steps and sc.time is not None:  # probes longer than the cap are not run: raise lo
+            lo = min(hi, max(lo, sc.time.duration / float(max_steps)))
+
         def survives(dt: float) -> bool | None:
+            for d, s in nominal.items():  # the run at the case's own dt counts as a probe
+                if math.isclose(d, dt, rel_tol=1e-9):
+                    return s
             r = _slim(runner.run({**job, "dt": dt}, timeout_s))
             out["runs"].append({**r, "probe": True})
             return r["survived"]
 
-        out["largest_stable_dt"] = largest_stable_dt(survives, float(dt_range[0]), float(dt_range[1]),
-                                                     ratio=float(bisect.get("ratio", 1.05)),
+        out["largest_stable_dt"] = largest_stable_dt(survives, lo, hi, ratio=float(bisect.get("ratio", 1.05)),
                                                      max_probes=int(bisect.get("max_probes", 14)))
+        out["largest_stable_dt"]["range"] = [lo, hi]
     return out
 
 

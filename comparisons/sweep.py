@@ -28,8 +28,9 @@ Cost at an error
     last point above the target and the first at or below it.
 
 Isolation
-    Each point runs in a persistent child process per engine (:class:`ChildRunner`), so an engine that
-    segfaults or hangs loses one point, not the report; the child is restarted for the next point.
+    Each point runs in a persistent child process (:class:`ChildRunner`, one per worker process for the
+    installed engines, one per student submission), so an engine that segfaults or hangs loses one
+    point, not the report; the child is restarted for the next point.
 """
 
 from __future__ import annotations
@@ -87,12 +88,14 @@ class LadderConfig:
     max_steps: int = 200_000  # points needing more steps are skipped for cost
     repeats: int = 3  # timed runs per point (minimum taken)
     repeat_budget_s: float = 1.0  # stop repeating a point once its runs took this long
+    point_budget_s: float = 8.0  # skip a point whose predicted run (2× the previous one's) is longer, s
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process
 
     @classmethod
     def quick(cls) -> "LadderConfig":
-        return cls(dt_min=1e-4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_timeout_s=60.0)
+        return cls(dt_min=1e-4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_budget_s=1.0,
+                   point_timeout_s=60.0)
 
     def dts(self) -> list[float]:
         """dt_max, dt_max/2, … down to the last one ≥ dt_min (s)."""
@@ -343,10 +346,11 @@ _RUNNERS: dict[str, ChildRunner] = {}
 
 
 def runner_for(engine: Any, isolate: bool) -> InProcessRunner | ChildRunner:
-    """The persistent child for ``engine``'s base name in this process (or an in-process runner)."""
+    """The persistent child of this process for installed engines (one for all: each start costs ≈ 1 s of
+    imports), or one per student submission; or an in-process runner."""
     if not isolate or not isinstance(engine, str):
         return InProcessRunner()
-    base = engine if engine.startswith("student:") else engine.partition(":")[0]
+    base = engine if engine.startswith("student:") else "engines"
     if base not in _RUNNERS:
         _RUNNERS[base] = ChildRunner()
     return _RUNNERS[base]
@@ -432,19 +436,30 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
 
 def _ladder_points(sc: Any, runner: Any, common: dict[str, Any], config: LadderConfig,
                    metric: str) -> list[dict[str, Any]]:
-    """Every dt of the ladder as a point: measured, failed, or skipped (for cost, or after a timeout)."""
+    """Every dt of the ladder as a point: measured, failed, or skipped (for cost, or after a timeout).
+
+    A point is skipped for cost when it needs more than ``max_steps`` steps, or when one run of it is
+    predicted (twice the previous point's run: twice the steps) to take longer than ``point_budget_s``.
+    """
     points: list[dict[str, Any]] = []
     gave_up: str | None = None
     first = True
+    per_run = 0.0  # wall s of one run of the previous point (setup included)
     for dt in config.dts():
         steps = max(1, round(sc.time.duration / dt))
         skip = gave_up or (f"skipped for cost: {steps} steps > max_steps = {config.max_steps}"
                            if steps > config.max_steps else None)
+        if skip is None and 2 * per_run > config.point_budget_s:
+            skip = (f"skipped for cost: one run predicted at {2 * per_run:.2g} s (twice the previous point's)"
+                    f" > point_budget_s = {config.point_budget_s:g} s")
         if skip:
             points.append({"dt": dt, "steps": steps, "status": "skipped", "reason": skip,
                            "error": math.nan, "cost": math.nan})
             continue
         rec = runner.run({**common, "dt": dt, "warmup": first}, config.point_timeout_s)
+        runs = len(rec.get("timing_runs") or [0]) + (1 if first else 0)
+        per_run = num((rec.get("phases") or {}).get("engine_s")) / runs
+        per_run = per_run if math.isfinite(per_run) else 0.0
         first = False
         points.append(point_summary(rec, metric))
         if rec.get("status") == "unsupported":

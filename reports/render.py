@@ -1,0 +1,220 @@
+"""Turn results.json into the page: the summary, a section per lecture model, the hard-case matrix and
+the appendix (jinja2 template ``templates/report.html.j2`` inside :func:`reports.theme.page`)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import jinja2
+from markupsafe import Markup
+
+from comparisons.sweep import num
+
+from . import plots, summary, theme
+
+#: what the trajectory plot shows, per model, and per scenario where the model's default says little
+TRAJECTORY_BY_MODEL: dict[str, dict[str, Any]] = {
+    "particle": {"key": "position", "index": 1, "label": "y (m)"},
+    "bouncing_ball": {"key": "position", "index": 1, "label": "height of the lowest point (m)"},
+    "rigid_body_2d": {"key": "position", "path": True, "label": "path"},
+    "rigid_body_3d": {"key": "omega_body", "index": 1, "label": "ω_y in the body frame (rad/s)"},
+}
+TRAJECTORY_BY_SCENARIO: dict[str, dict[str, Any]] = {
+    "constant_torque_spin": {"key": "angle", "index": None, "label": "angle Ω (rad)"},
+    "hovercraft_straight": {"key": "position", "index": 1, "label": "y (m)"},
+}
+
+
+def fmt(x: Any, digits: int = 4) -> str:
+    """A number for a table: '—' when missing or NaN, 3–4 significant digits, scientific when tiny/huge."""
+    if isinstance(x, bool) or x is None:
+        return "—" if x is None else str(x)
+    v = num(x)
+    if isinstance(x, str) and not math.isfinite(v) and x not in ("nan", "inf", "-inf"):
+        return x
+    if math.isnan(v):
+        return "—" if not isinstance(x, str) else "NaN"
+    if math.isinf(v):
+        return "∞" if v > 0 else "−∞"
+    if v == 0:
+        return "0"
+    if abs(v) < 1e-3 or abs(v) >= 1e5:
+        return f"{v:.{digits - 1}e}".replace("e-0", "e-").replace("e+0", "e+")
+    return f"{v:.{digits}g}"
+
+
+def sortkey(x: Any) -> str:
+    """The data-sort attribute of a number cell (NaN sorts last)."""
+    v = num(x)
+    return "1e999" if math.isnan(v) else repr(v)
+
+
+def badge(state: str, text: str | None = None, title: str | None = None) -> Markup:
+    cls = {"pass": "pass", "fail": "fail", "crash": "fail", "n/a": "skip", "skip": "skip", "warn": "warn",
+           "ok": "pass", "failed": "fail", "error": "fail", "unsupported": "skip", "skipped": "skip"}.get(state, "skip")
+    label = text or {"pass": "pass", "fail": "FAIL", "crash": "crashed", "n/a": "n/a"}.get(state, state)
+    t = f' title="{jinja2.utils.markupsafe.escape(title)}"' if title else ""
+    return Markup(f'<span class="badge {cls}"{t}>{jinja2.utils.markupsafe.escape(label)}</span>')
+
+
+def dt_text(lsd: dict[str, Any] | None) -> str:
+    """The largest stable dt as text: '≥ 0.0333 s', '< 0.001 s', '0.0198 s (fails at 0.0204)'."""
+    if not lsd or lsd.get("kind") is None:
+        return ""
+    kind, dt, br = lsd["kind"], lsd.get("dt"), lsd.get("bracket") or [None, None]
+    if kind == "at_least":
+        return f"≥ {fmt(dt)} s"
+    if kind == "below":
+        return f"< {fmt(dt)} s"
+    if kind == "bracket":
+        return f"{fmt(dt)} s (fails at {fmt(br[1])})"
+    return "unknown (a probe could not run)"
+
+
+def _env() -> jinja2.Environment:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(Path(__file__).parent / "templates")),
+                             autoescape=True, trim_blocks=True, lstrip_blocks=True,
+                             undefined=jinja2.StrictUndefined)
+    env.filters.update(fmt=fmt, sortkey=sortkey, num=num)
+    env.globals.update(badge=badge, dt_text=dt_text, isfinite=lambda x: math.isfinite(num(x)))
+    return env
+
+
+def metric_columns(recs: list[dict[str, Any]]) -> list[str]:
+    cols: list[str] = []
+    for r in recs:
+        for k in (r.get("metrics") or {}):
+            if k not in cols:
+                cols.append(k)
+    return cols
+
+
+def scenario_view(name: str, results: dict[str, Any], idx: dict[str, Any], cmap: dict[str, str]) -> dict[str, Any]:
+    """Everything the template shows for one lecture scenario (tables and plots)."""
+    sc = results["scenarios"][name]
+    engines = results["config"]["engines"]
+    support = results["support"].get(name, {})
+    rows = []
+    recs = []
+    for eng in engines:
+        rec = idx["default"].get((name, eng))
+        if rec is None:
+            rows.append({"engine": eng, "state": "n/a", "reason": support.get(eng) or "not run (see errors)",
+                         "rec": None})
+            continue
+        recs.append(rec)
+        checks = {c["metric"]: c for c in rec.get("checks") or []}
+        rows.append({"engine": eng, "state": summary.record_state(rec), "reason": rec.get("reason"), "rec": rec,
+                     "checks": checks})
+    view = {"name": name, "sc": sc, "rows": rows, "columns": metric_columns(recs), "plots": [], "ladders": []}
+    lads = [idx["ladders"][(name, e)] for e in engines if (name, e) in idx["ladders"]]
+    lads_with_points = [lad for lad in lads if lad.get("metric") and lad.get("points")]
+    spec = TRAJECTORY_BY_SCENARIO.get(name) or TRAJECTORY_BY_MODEL.get(sc["model"])
+    if spec:
+        runs = {r["engine"]: r["rec"]["trajectory"] for r in rows
+                if r["rec"] and r["rec"].get("status") == "ok" and r["rec"].get("trajectory")}
+        truth = next((r["rec"].get("truth_trajectory") for r in rows
+                      if r["rec"] and r["rec"].get("truth_trajectory")), None)
+        svg = plots.trajectory_svg(spec, runs, truth, cmap)
+        if svg:
+            dt = next((r["rec"]["dt"] for r in rows if r["rec"]), None)
+            what = "the path in the x–y plane" if spec.get("path") else f"{spec['label']} against time"
+            view["plots"].append({"svg": Markup(svg), "kind": "trajectory",
+                                  "caption": f"Trajectory at the scenario's dt = {fmt(dt)} s: {what}, each engine "
+                                             "against the truth (dashed)" + ("" if spec.get("path") else
+                                                                             "; below, |engine − truth|.")})
+    if lads_with_points:
+        metric, unit, target = lads_with_points[0]["metric"], lads_with_points[0]["unit"], lads_with_points[0]["target"]
+        svg = plots.convergence_svg(lads_with_points, cmap, metric, unit)
+        if svg:
+            view["plots"].append({"svg": Markup(svg), "kind": "convergence",
+                                  "caption": f"Convergence: {metric} against dt, log-log. The thick dashed segment is "
+                                             "the least-squares fit C·dtᵖ over its range of validity (above the floor);"
+                                             " ✕ on the top edge marks a failed run at that dt."})
+        svg = plots.work_precision_svg(lads_with_points, cmap, metric, unit, target)
+        if svg:
+            view["plots"].append({"svg": Markup(svg), "kind": "work-precision",
+                                  "caption": "Work-precision: the same error against cost (wall seconds of stepping per "
+                                             "simulated second, minimum of repeated runs). Lower left is better; "
+                                             f"dotted: the {fmt(target)} {unit} target of the cost comparison."})
+    for lad in lads_with_points:
+        pts = lad["points"]
+        view["ladders"].append({
+            "engine": lad["engine"], "fit": lad.get("fit") or {}, "cost": lad.get("cost_at_target"),
+            "ok": sum(p["status"] == "ok" for p in pts),
+            "failed": [p for p in pts if p["status"] in ("failed", "error")],
+            "skipped": [p for p in pts if p["status"] == "skipped"], "points": pts,
+            "target": lad["target"], "unit": lad["unit"], "metric": lad["metric"]})
+    return view
+
+
+def hard_view(results: dict[str, Any], idx: dict[str, Any], summ: dict[str, Any], cmap: dict[str, str]) -> dict:
+    engines = results["config"]["engines"]
+    cases = []
+    bars = []
+    for row in summ["hard"]:
+        name = row["scenario"]
+        sc = results["scenarios"][name]
+        per_engine = []
+        for eng in engines:
+            hc = idx["hard"].get((name, eng))
+            if hc is None:
+                continue
+            nominal = [r for r in hc.get("runs", []) if not r.get("probe")]
+            probes = [r for r in hc.get("runs", []) if r.get("probe")]
+            lsd = hc.get("largest_stable_dt")
+            if lsd and lsd.get("dt"):
+                bars.append((name, eng, lsd["dt"], lsd["kind"]))
+            per_engine.append({"engine": eng, "hc": hc, "nominal": nominal, "probes": probes, "lsd": lsd})
+        naive = []
+        if sc["hard_case"].get("kind") == "dilation":
+            from comparisons.stability import naive_dilation
+
+            for v in sc["hard_case"].get("speeds", []):
+                try:
+                    naive.append(naive_dilation(1.0, float(v)))
+                except Exception as exc:  # noqa: BLE001 - shown, not hidden
+                    naive.append({"v": v, "survived": False, "criteria": [], "metrics": {}, "error": str(exc)})
+        cases.append({"name": name, "sc": sc, "row": row, "engines": per_engine, "naive": naive})
+    svg = plots.stable_dt_svg(bars, cmap)
+    return {"cases": cases, "stable_dt_svg": Markup(svg) if svg else None}
+
+
+def appendix_view(results: dict[str, Any], idx: dict[str, Any]) -> dict[str, Any]:
+    """Every engine's version, the settings it changed (with why) and its notes."""
+    engines = {}
+    for rec in list(idx["default"].values()) + [r for hc in results.get("hard_cases", []) for r in hc.get("runs", [])]:
+        eng = rec.get("engine") or "?"
+        e = engines.setdefault(eng, {"versions": set(), "config": {}, "notes": set()})
+        if rec.get("engine_version"):
+            e["versions"].add(rec["engine_version"])
+        for k, s in (rec.get("config") or {}).items():
+            e["config"].setdefault(k, s)
+        e["notes"].update(rec.get("notes") or [])
+    for hc in results.get("hard_cases", []):
+        for r in hc.get("runs", []):
+            engines.setdefault(hc["engine"], {"versions": set(), "config": {}, "notes": set()})
+            if r.get("engine_version"):
+                engines[hc["engine"]]["versions"].add(r["engine_version"])
+    return {"engines": {k: {"versions": sorted(v["versions"]), "config": v["config"], "notes": sorted(v["notes"])}
+                        for k, v in sorted(engines.items())}}
+
+
+def render_page(results: dict[str, Any]) -> str:
+    """The complete, self-contained HTML page for ``results``."""
+    idx = summary.index(results)
+    summ = summary.summarize(results)
+    engines = results["config"]["engines"]
+    cmap = plots.colors(engines)
+    scen = results["scenarios"]
+    sections = []
+    for model in summary.section_order({s["model"] for s in scen.values() if not s.get("hard_case")}):
+        names = [n for n, s in scen.items() if s["model"] == model and not s.get("hard_case")]
+        sections.append({"model": model, "title": summary.MODELS.get(model, model),
+                         "scenarios": [scenario_view(n, results, idx, cmap) for n in names]})
+    body = _env().get_template("report.html.j2").render(
+        r=results, s=summ, sections=sections, hard=hard_view(results, idx, summ, cmap),
+        appendix=appendix_view(results, idx), engines=engines, cmap=cmap)
+    return theme.page("pbm-harness report", body)

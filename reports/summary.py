@@ -1,0 +1,215 @@
+"""What the report's summary says, computed from results.json: which engines pass each lecture model,
+which is most accurate and which is cheapest at equal error per scenario, hard-case survival, findings.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from typing import Any
+
+from comparisons.sweep import cheaper_ratio, num, primary_metric
+
+#: lecture models in the order of the slides, with a section title
+MODELS: dict[str, str] = {
+    "stopwatch": "Time: the StopWatch (§1.1)",
+    "time_dilation": "Time: relativistic dilation (§1.1)",
+    "light_clock": "Time: the light clock (§1.1)",
+    "center_of_mass": "Mass and centre of mass (§1.1)",
+    "newton": "Newton's second law, torque, momentum (§1.1, §1.5)",
+    "particle": "A particle under gravity: kinematics and semi-implicit Euler (§1.2–1.3)",
+    "particle_system": "Many particles: the explosion (§1.2)",
+    "bouncing_ball": "Collision with the ground: the bouncing particle (§1.3)",
+    "inertia": "Moments of inertia (§1.5)",
+    "rigid_body_3d": "Torque-free rotation in 3D (§1.5)",
+    "rigid_body_2d": "The 2D rigid body and the hovercraft (§1.6)",
+}
+
+
+def section_order(models: set[str]) -> list[str]:
+    return [m for m in MODELS if m in models] + sorted(models - set(MODELS))
+
+
+def main_metric(rec: dict[str, Any], scenario: str, model: str) -> str | None:
+    """The metric that ranks engines on a scenario: the sweep's primary, else the first checked one."""
+    prim = primary_metric(scenario, model)
+    if prim:
+        return prim[0]
+    checks = rec.get("checks") or []
+    return checks[0]["metric"] if checks else None
+
+
+def record_state(rec: dict[str, Any] | None) -> str:
+    """pass | fail | crash | n/a for one default-dt record."""
+    if rec is None or rec.get("status") == "unsupported":
+        return "n/a"
+    if rec.get("status") != "ok":
+        return "crash"
+    return "pass" if rec.get("passed") else "fail"
+
+
+def index(results: dict[str, Any]) -> dict[str, Any]:
+    """Lookup tables: default records and ladders by (scenario, engine); hard cases by (case, engine)."""
+    default, ladders, hard = {}, {}, {}
+    for lad in results.get("ladders", []):
+        ladders[(lad["scenario"], lad["engine"])] = lad
+        if lad.get("default"):
+            default[(lad["scenario"], lad["engine"])] = lad["default"]
+    for hc in results.get("hard_cases", []):
+        hard[(hc["scenario"], hc["engine"])] = hc
+    return {"default": default, "ladders": ladders, "hard": hard}
+
+
+def summarize(results: dict[str, Any]) -> dict[str, Any]:
+    idx = index(results)
+    engines = results["config"]["engines"]
+    scen = results["scenarios"]
+    lecture = [n for n, s in scen.items() if not s.get("hard_case")]
+    hard_names = [n for n, s in scen.items() if s.get("hard_case")]
+    by_model: dict[str, list[str]] = defaultdict(list)
+    for n in lecture:
+        by_model[scen[n]["model"]].append(n)
+
+    # pass matrix: lecture model × engine
+    passes = []
+    for model in section_order(set(by_model)):
+        row = {"model": model, "title": MODELS.get(model, model), "cells": {}}
+        for eng in engines:
+            states = [record_state(idx["default"].get((n, eng))) for n in by_model[model]]
+            ran = [s for s in states if s != "n/a"]
+            if not ran:
+                state = "n/a"
+            elif all(s == "pass" for s in ran):
+                state = "pass"
+            else:
+                state = "crash" if "crash" in ran and "fail" not in ran else "fail"
+            row["cells"][eng] = {"state": state, "passed": sum(s == "pass" for s in ran), "ran": len(ran),
+                                 "of": len(states)}
+        passes.append(row)
+
+    # per scenario: most accurate at its dt, cheapest at the target error
+    per_scenario = []
+    headlines = []
+    for model in section_order(set(by_model)):
+        for n in by_model[model]:
+            recs = {e: idx["default"][(n, e)] for e in engines if (n, e) in idx["default"]}
+            ok = {e: r for e, r in recs.items() if r.get("status") == "ok"}
+            metric = next((main_metric(r, n, model) for r in ok.values()), None)
+            acc = None
+            if metric:
+                vals = {e: num(r.get("metrics", {}).get(metric)) for e, r in ok.items()}
+                vals = {e: v for e, v in vals.items() if math.isfinite(v)}
+                if vals:
+                    best = min(vals.values())
+                    tied = sorted(e for e, v in vals.items() if v <= best * (1 + 1e-9) + 1e-300)
+                    acc = {"metric": metric, "engines": tied, "value": best,
+                           "dt": next(iter(ok.values())).get("dt"), "runner_up": _runner_up(vals, tied)}
+            cheap = cheapest(n, engines, idx)
+            if cheap and cheap.get("headline"):
+                headlines.append(cheap["headline"])
+            per_scenario.append({"scenario": n, "model": model, "accurate": acc, "cheapest": cheap})
+
+    # hard cases: survival matrix
+    hard_rows = []
+    for n in hard_names:
+        cells = {}
+        for eng in engines:
+            hc = idx["hard"].get((n, eng))
+            if hc is None:
+                cells[eng] = {"state": "n/a", "why": (results["support"].get(n) or {}).get(eng)}
+                continue
+            s = hc.get("survived")
+            lsd = hc.get("largest_stable_dt") or {}
+            cells[eng] = {"state": "n/a" if s is None else ("pass" if s else "fail"), "largest_stable_dt": lsd,
+                          "why": _hard_why(hc)}
+        hard_rows.append({"scenario": n, "title": scen[n]["title"], "survive": scen[n]["hard_case"].get("survive"),
+                          "cells": cells})
+    return {"passes": passes, "per_scenario": per_scenario, "headlines": headlines, "hard": hard_rows,
+            "findings": findings(results, idx, engines)}
+
+
+def _runner_up(vals: dict[str, float], tied: list[str]) -> dict[str, Any] | None:
+    rest = {e: v for e, v in vals.items() if e not in tied}
+    if not rest:
+        return None
+    e = min(rest, key=rest.get)
+    return {"engine": e, "value": rest[e]}
+
+
+def cheapest(scenario: str, engines: list[str], idx: dict[str, Any]) -> dict[str, Any] | None:
+    """The engine cheapest at the scenario's target error, with ratios against every other engine."""
+    lads = {e: idx["ladders"][(scenario, e)] for e in engines if (scenario, e) in idx["ladders"]}
+    lads = {e: lad for e, lad in lads.items() if lad.get("metric")}
+    if not lads:
+        return None
+    any_lad = next(iter(lads.values()))
+    target, unit, metric = any_lad["target"], any_lad["unit"], any_lad["metric"]
+    reach = {e: lad.get("cost_at_target") for e, lad in lads.items() if lad.get("cost_at_target")}
+    out = {"target": target, "unit": unit, "metric": metric, "costs": reach,
+           "not_reached": sorted(e for e in lads if e not in reach), "engine": None, "ratios": []}
+    if not reach:
+        return out
+    best = min(reach, key=lambda e: reach[e]["cost"])
+    out["engine"] = best
+    for e in sorted(reach, key=lambda e: reach[e]["cost"]):
+        if e == best:
+            continue
+        r = cheaper_ratio(reach[best], reach[e])
+        if r is not None:
+            out["ratios"].append({"engine": e, "ratio": r[0], "qualifier": r[1]})
+    if out["ratios"]:
+        top = out["ratios"][0]
+        out["headline"] = (f"{scenario}: at {target:g} {unit} of {metric}, {best} is {top['qualifier']}"
+                           f"{_times(top['ratio'])} cheaper than {top['engine']}")
+        slowest = out["ratios"][-1]
+        if slowest is not top:
+            out["headline"] += f" and {slowest['qualifier']}{_times(slowest['ratio'])} cheaper than {slowest['engine']}"
+    return out
+
+
+def _times(r: float) -> str:
+    return f"{r:.2g}×" if r < 10 else f"{r:.0f}×"
+
+
+def _hard_why(hc: dict[str, Any]) -> str:
+    runs = [r for r in hc.get("runs", []) if not r.get("probe")]
+    bad = []
+    for r in runs:
+        if r.get("status") not in ("ok", None):
+            bad.append(f"{r.get('status')}: {r.get('reason')}")
+            continue
+        for c in r.get("criteria", []):
+            if not c["passed"]:
+                where = f" at v = {r['v']:g} m/s" if "v" in r else ""
+                bad.append(f"{c['name']}{where}: {num(c['value']):.3g} > {num(c['limit']):.3g}")
+    return "; ".join(bad[:3]) + (" …" if len(bad) > 3 else "")
+
+
+def findings(results: dict[str, Any], idx: dict[str, Any], engines: list[str]) -> list[dict[str, Any]]:
+    """Engine quirks and failures worth reading first: notes, changed settings, failed checks, crashes."""
+    out: list[dict[str, Any]] = []
+    notes: dict[tuple[str, str], list[str]] = defaultdict(list)
+    for (scn, eng), rec in sorted(idx["default"].items()):
+        for note in rec.get("notes") or []:
+            notes[(eng, note)].append(scn)
+    for (eng, note), scns in sorted(notes.items()):
+        out.append({"kind": "note", "engine": eng, "text": note, "scenarios": scns})
+    for (scn, eng), rec in sorted(idx["default"].items()):
+        if rec.get("status") in ("failed", "error"):
+            out.append({"kind": "crash", "engine": eng, "scenarios": [scn], "text": f"failed: {rec.get('reason')}"})
+            continue
+        for c in rec.get("checks") or []:
+            if not c.get("passed"):
+                out.append({"kind": "fail", "engine": eng, "scenarios": [scn],
+                            "text": f"{c['metric']} = {num(c['value']):.4g} exceeds {num(c['bound']):.4g}"
+                                    f" ({c['why']})"})
+    for (scn, eng), lad in sorted(idx["ladders"].items()):
+        bad = [p for p in lad.get("points", []) if p.get("status") in ("failed", "error")]
+        if bad:
+            dts = ", ".join(f"{p['dt']:.3g}" for p in bad[:6])
+            out.append({"kind": "ladder", "engine": eng, "scenarios": [scn],
+                        "text": f"{len(bad)} ladder point(s) failed (dt = {dts} s): {bad[0].get('reason')}"})
+    for e in results.get("errors", []):
+        out.append({"kind": "crash", "engine": e["engine"], "scenarios": [e["scenario"]],
+                    "text": f"harness task failed: {e['reason']}"})
+    return out
