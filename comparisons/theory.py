@@ -32,7 +32,7 @@ Rhs = Callable[[float, NDArray[np.float64]], NDArray[np.float64]]
 SCHEMES = {
     "semi_implicit_euler": (+0.5, -0.5),  # the slides: v first, then x with the new v
     "explicit_euler": (-0.5, -0.5),  # x with the old v
-    "position_first_euler": (-0.5, +0.5),  # x with the old v, then v with a at the new x (pymunk)
+    "position_first_euler": (-0.5, +0.5),  # x with the old v, then v with a at the new x
 }
 
 #: factor on the leading-order error allowing for the O(dt²) remainder where dt·‖J‖ ≤ 0.01

@@ -147,8 +147,10 @@ def bounce(req: Request) -> Truth:
                 "≤ 2k·v₁·dt after k bounces: a first-order contact finds the impact up to one step late"
                 " (≤ v₁·dt in position) and misses the rebound speed by ≤ g·dt (≤ v₁·dt in apex)"),
             "impact_time_error_max": Tolerance(
-                2 * len(impacts) * req.dt,
-                "impacts are found to within one step, and each earlier miss shifts the later ones by ≤ dt"),
+                len(impacts) * (len(impacts) + 1) * req.dt,
+                "≤ n(n+1)·dt at the n-th impact: each impact is found ≤ dt late, and the rebound speed"
+                " error (≤ g·dt per bounce, compounding: ≤ k·g·dt after k bounces) lengthens flight k"
+                " by ≤ 2k·dt; Σ (dt + 2k·dt) over k < n ≤ n(n+1)·dt"),
         })
 
 

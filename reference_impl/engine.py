@@ -93,7 +93,7 @@ class ReferenceEngine(Implementation):
                 y, vy = system.x[0, 1], system.v[0, 1]
                 if system.bounces[0] != before:  # an impact in this step
                     impacts.append(k * dt)
-                if prev_vy > 0 >= vy:  # rising → falling: the apex is the highest sample so far
+                if prev_vy > 0 >= vy and impacts:  # rising → falling after an impact: an apex
                     apexes.append(top)
                 top = y if system.bounces[0] != before else max(top, y)
                 prev_vy = vy
