@@ -9,6 +9,7 @@ if the module cannot be imported.  The submission's own prints go to stderr.  Ea
 own CPU and wall-clock timer (``setitimer``); the grader enforces outer limits on the whole child.
 """
 
+import errno
 import json
 import os
 import signal
@@ -42,10 +43,16 @@ def _describe(exc, limits, module_file):
         if exc.args and exc.args[0] == "cpu":
             return f"exceeded the CPU time limit of {limits['cpu_s']:g} s per request"
         return f"timed out: no answer within {limits['wall_s']:g} s (wall clock) per request"
+    where = _where(exc.__traceback__, module_file)
     if isinstance(exc, MemoryError):
-        return "ran out of memory (MemoryError at the memory limit)" + _where(exc.__traceback__, module_file)
+        return f"ran out of memory (MemoryError at the sandbox's limit of {limits['memory_mb']} MiB)" + where
     msg = str(exc).strip().splitlines()[0][:300] if str(exc).strip() else ""
-    return f"{type(exc).__name__}: {msg}".rstrip(": ") + _where(exc.__traceback__, module_file)
+    text = f"{type(exc).__name__}: {msg}".rstrip(": ")
+    hint = {errno.EAGAIN: f"hit the sandbox's process limit ({limits['processes']} processes)",
+            errno.EFBIG: f"hit the sandbox's file size limit ({limits['file_mb']} MiB)",
+            errno.ENETUNREACH: "the sandbox has no network", errno.EACCES: "the sandbox may not touch that file",
+            errno.EROFS: "the sandbox may not touch that file"}.get(getattr(exc, "errno", None))
+    return (f"{hint}: {text}" if hint and isinstance(exc, OSError) else text) + where
 
 
 def _arm(limits):
@@ -64,7 +71,7 @@ def main():
     os.dup2(2, 1)  # anything the submission prints goes to stderr, never onto the protocol channel
     main_pid = os.getpid()
     module_file = os.path.basename(job["module"])
-    limits = {"cpu_s": job["cpu_s"], "wall_s": job["wall_s"]}
+    limits = {k: job[k] for k in ("cpu_s", "wall_s", "memory_mb", "processes", "file_mb")}
     signal.signal(signal.SIGPROF, _on_timer)
     signal.signal(signal.SIGALRM, _on_timer)
 

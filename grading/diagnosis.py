@@ -218,16 +218,23 @@ MISTAKES: list[Mistake] = [
 ]
 
 
-def _flat(values: Values, keys: list[str]) -> np.ndarray | None:
-    try:
-        return np.concatenate([np.ravel(np.asarray(values[k], dtype=float)) for k in keys])
-    except (KeyError, TypeError, ValueError):
-        return None
-
-
-def _close(a: np.ndarray, b: np.ndarray) -> bool:
-    scale = float(np.max(np.abs(b))) if b.size else 0.0
-    return a.shape == b.shape and bool(np.all(np.abs(a - b) <= 1e-9 * (1.0 + scale)))
+def _close(got: Values, want: Values) -> bool:
+    """Every key of ``want`` matches in ``got`` to 1e-9 relative, judged key by key (so a 1e-18 s
+    dilation excess is not drowned by a 1 s interval), with an absolute allowance of 1e-12 of the key's
+    largest value for round-off near zero."""
+    for key, w in want.items():
+        try:
+            a, b = np.asarray(got[key], dtype=float), np.asarray(w, dtype=float)
+        except (KeyError, TypeError, ValueError):
+            return False
+        if a.shape != b.shape:
+            return False
+        if not b.size:
+            continue
+        scale = float(np.max(np.abs(b)))
+        if not np.all(np.abs(a - b) <= 1e-9 * np.maximum(np.abs(a), np.abs(b)) + 1e-12 * scale):
+            return False
+    return True
 
 
 def predictions(request: Request, correct: Values) -> list[dict[str, Any]]:
@@ -240,21 +247,18 @@ def predictions(request: Request, correct: Values) -> list[dict[str, Any]]:
             vals = m.values(request)
         except (ValueError, ZeroDivisionError, OverflowError):
             continue
-        keys = [k for k in vals if k in correct]
-        if not keys:
+        vals = {k: v for k, v in vals.items() if k in correct}
+        if not vals or not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals.values()):
             continue
-        a, b = _flat(vals, keys), _flat(correct, keys)
-        if a is None or b is None or not np.all(np.isfinite(a)) or (a.shape == b.shape and _close(a, b)):
-            continue
-        out.append({"name": m.name, "message": m.message, "values": {k: vals[k] for k in keys}})
+        if _close(correct, vals):
+            continue  # this mistake gives the right answer here: nothing to see
+        out.append({"name": m.name, "message": m.message, "values": vals})
     return out
 
 
 def match(values: Values, mistakes: list[dict[str, Any]]) -> dict[str, Any] | None:
-    """The first mistake whose values the student's match to round-off (1e-9 relative)."""
+    """The first mistake whose values the student's match to round-off."""
     for m in mistakes:
-        keys = list(m["values"])
-        a, b = _flat(values, keys), _flat(m["values"], keys)
-        if a is not None and b is not None and _close(a, b):
+        if _close(values, m["values"]):
             return m
     return None

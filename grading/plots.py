@@ -13,7 +13,7 @@ import numpy as np
 
 from .plan import PlannedCase
 
-_RC = {"svg.fonttype": "none", "font.size": 8.5, "axes.titlesize": 9, "axes.spines.top": False,
+_RC = {"svg.fonttype": "none", "font.size": 8.5, "axes.formatter.use_mathtext": False, "axes.titlesize": 9, "axes.spines.top": False,
        "axes.spines.right": False, "svg.hashsalt": "pbm"}
 
 
@@ -71,11 +71,15 @@ def trajectory_svg(case: PlannedCase, traj: dict[str, Any], bound: float | None)
         if bound:
             b.axhline(bound, color="#1a7f37", lw=1.0, ls=":", label=f"bound {bound:.2g}")
         if np.all(err[1:] > 0):
+            from matplotlib.ticker import LogFormatter
+
             b.set_yscale("log")
+            b.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))  # plain text: no mathtext to typeset
+            b.yaxis.set_minor_formatter(LogFormatter(labelOnlyBase=True))
         b.set_xlabel("t (s)")
         b.set_ylabel("error")
         b.legend(frameon=False, fontsize=7.5)
-        fig.tight_layout()
+        fig.subplots_adjust(left=0.09, right=0.985, bottom=0.17, top=0.96, wspace=0.3)
         return _svg(fig)
 
 
@@ -109,5 +113,5 @@ def bounce_svg(case: PlannedCase, traj: dict[str, Any]) -> str | None:
         a.set_xlabel("t (s)")
         a.set_ylabel("height (m)")
         a.legend(frameon=False, fontsize=7.5, loc="upper right")
-        fig.tight_layout()
+        fig.subplots_adjust(left=0.09, right=0.985, bottom=0.17, top=0.96, wspace=0.3)
         return _svg(fig)

@@ -44,12 +44,16 @@ from pathlib import Path
 CLONE_NEWNET = 0x40000000
 CLONE_NEWUSER = 0x10000000
 
-#: first uid handed to sandboxed runs; uid = base + 64·pid + slot is unique among concurrent runs
+#: first uid handed to sandboxed runs; uid = base + 512·pid + lease counter (mod 512) is unique among
+#: concurrent runs, and a uid comes back to the same process only after 511 other runs, long after
+#: a killed fork bomb's processes have been reaped (until then they count against its RLIMIT_NPROC)
 UID_BASE = 2_000_000_000
+UIDS_PER_PROCESS = 512
 
 _libc = ctypes.CDLL(None, use_errno=True) if os.name == "posix" else None
 _slot_lock = threading.Lock()
 _slots: set[int] = set()
+_next_slot = [0]
 
 
 @dataclass(frozen=True)
@@ -131,12 +135,15 @@ class _UidLease:
 
     def __init__(self) -> None:
         with _slot_lock:
-            slot = next(i for i in range(64) if i not in _slots) if len(_slots) < 64 else None
-            if slot is None:
-                raise RuntimeError("more than 64 concurrent sandboxes in one process")
+            if len(_slots) >= UIDS_PER_PROCESS:
+                raise RuntimeError(f"more than {UIDS_PER_PROCESS} concurrent sandboxes in one process")
+            slot = _next_slot[0]
+            while slot in _slots:
+                slot = (slot + 1) % UIDS_PER_PROCESS
+            _next_slot[0] = (slot + 1) % UIDS_PER_PROCESS
             _slots.add(slot)
         self.slot = slot
-        self.uid = UID_BASE + 64 * (os.getpid() % 4_000_000) + slot
+        self.uid = UID_BASE + UIDS_PER_PROCESS * (os.getpid() % 4_194_304) + slot
 
     def release(self) -> None:
         kill_uid(self.uid)
@@ -247,11 +254,13 @@ def remove_tree(path: Path) -> None:
 
 
 def run(argv: list[str], limits: Limits, cwd: str | os.PathLike, stdin: bytes = b"",
-        owner: _UidLease | None = None, env: dict[str, str] | None = None) -> Outcome:
+        owner: _UidLease | None = None, env: dict[str, str] | None = None, kill_leftovers: bool = True) -> Outcome:
     """Run ``argv`` in ``cwd`` under ``limits``; never raises for anything the program does.
 
-    ``owner`` is the uid lease of this run (None: the grader's uid).  Leftover processes (the
-    program's children) are killed when it ends.
+    ``owner`` is the uid lease of this run (None: a fresh one when root, else the grader's uid).
+    When it ends, its process group is killed, and with ``kill_leftovers`` every process of its uid
+    (children that left the group); a caller running many requests under one lease may instead kill
+    them once at the end (:meth:`_UidLease.release`).
     """
     lease = owner if owner is not None else sandbox_uid()
     uid = lease.uid if lease is not None else None
@@ -272,7 +281,7 @@ def run(argv: list[str], limits: Limits, cwd: str | os.PathLike, stdin: bytes = 
         out, err, timed_out, overflow = _communicate(proc, stdin, limits, t0, reaped)
     finally:
         _kill_group(proc.pid)
-        if uid is not None:
+        if uid is not None and (kill_leftovers or owner is None):
             kill_uid(uid)
     status, usage = reaped[0] if reaped else os.wait4(proc.pid, 0)[1:]
     proc.returncode = os.waitstatus_to_exitcode(status)

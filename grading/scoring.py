@@ -75,23 +75,41 @@ def accuracy(case: PlannedCase, result: Result, multiple: float) -> tuple[float,
 
 
 def _first_difference(key: str, a: np.ndarray, b: np.ndarray, bound: float, t: np.ndarray | None) -> str | None:
-    d = np.atleast_1d(np.abs(a - b))
-    rows = d if d.ndim == 1 else d.reshape(len(d), -1).max(axis=1)
+    """'position y at t = 0.001 s differs by 4.9e-06' — the first sample (or entry) beyond ``bound``."""
+    d = np.abs(a - b)
+    name = key.replace("_", " ")
+    if t is None:  # a value: a number, a vector, or a list of rows
+        flat = np.atleast_1d(d)
+        if flat.ndim == 1:
+            over = np.nonzero(flat > bound)[0]
+            if not len(over):
+                return None
+            i = int(over[0])
+            comp = f" {signature.COMPONENTS[i]}" if 1 < len(flat) <= 4 and key.startswith("final") else (
+                f"[{i}]" if len(flat) > 1 else "")
+            return f"{name}{comp} differs by {flat[i]:.3g}"
+        rows = flat.max(axis=1)
+        over = np.nonzero(rows > bound)[0]
+        if not len(over):
+            return None
+        i = int(over[0])
+        return f"{name}[{i}] {signature.COMPONENTS[int(np.argmax(flat[i]))]} differs by {rows[i]:.3g}"
+    rows = d if d.ndim == 1 else d.max(axis=1)
     over = np.nonzero(rows > bound)[0]
     if not len(over):
         return None
     i = int(over[0])
-    comp = "" if d.ndim == 1 or d.shape[1] > 4 else f" {signature.COMPONENTS[int(np.argmax(d[i]))]}"
-    where = f" at t = {t[i]:.4g} s" if t is not None else (f"[{i}]" if len(rows) > 1 else "")
-    return f"{key.replace('_', ' ')}{comp}{where} differs by {rows[i]:.3g}"
+    comp = "" if d.ndim == 1 else f" {signature.COMPONENTS[int(np.argmax(d[i]))]}"
+    return f"{name}{comp} at t = {t[i]:.4g} s differs by {rows[i]:.3g}"
 
 
 def fidelity(case: PlannedCase, result: Result) -> dict[str, Any]:
     """Compare with the reference at the same dt; passed, largest difference, bound and where."""
     vkeys, tkeys = FIDELITY_KEYS.get(case.model, ((), ()))
     ref = case.reference
-    pairs: list[tuple[str, Any, Any, bool]] = [(k, result.values.get(k), ref["values"][k], False) for k in vkeys]
-    pairs += [(k, (result.trajectory or {}).get(k), (ref["trajectory"] or {})[k], True) for k in tkeys]
+    pairs: list[tuple[str, Any, Any, bool]] = [(k, (result.trajectory or {}).get(k), (ref["trajectory"] or {})[k], True)
+                                               for k in tkeys]
+    pairs += [(k, result.values.get(k), ref["values"][k], False) for k in vkeys]
     scale = max((float(np.max(np.abs(np.asarray(r, dtype=float)))) for _, _, r, _ in pairs if np.size(r)),
                 default=1.0)
     bound = theory.roundoff(case.request.steps, scale)

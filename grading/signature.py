@@ -129,7 +129,7 @@ def analyse(label: str, model: str, err: dict[str, np.ndarray], preds: dict[str,
     if np.linalg.norm(E, np.inf) <= roundoff:
         return Signature(None, [], 0.0, 0.0, order, True,
                          f"your {label} error is at round-off level: exact for this case, which is not what the"
-                         " lecture's first-order semi-implicit Euler gives (it must be ½|g|·t·dt off a parabola)")
+                         " lecture's first-order semi-implicit Euler gives at this dt")
     fits = {}
     for scheme, pred in preds.items():
         P = _flat(pred, keys)
@@ -137,7 +137,7 @@ def analyse(label: str, model: str, err: dict[str, np.ndarray], preds: dict[str,
         if pp == 0:
             continue
         fits[scheme] = (float(E @ P) / pp, float(np.linalg.norm(E - P)) / math.sqrt(pp), P)
-    order_txt = f", observed order {order:.2f} from dt and dt/2" if order is not None else ""
+    order_txt = f", observed order {order + 0.0:.2f} from dt and dt/2" if order is not None else ""
     if not fits:
         return Signature(None, [], math.nan, math.nan, order, False,
                          f"your {label} error cannot be compared with the Euler variants here")
@@ -157,8 +157,11 @@ def analyse(label: str, model: str, err: dict[str, np.ndarray], preds: dict[str,
     sign = ""
     if semi is not None and semi[0] < -0.5:
         sign = "; it has the opposite sign of semi-implicit Euler's"
+    size = float(np.linalg.norm(E)) / float(np.linalg.norm(Pb))
+    how = (f"your error is {size:.3g} × the size it predicts" if size > 2 or size < 0.5
+           else f"{residual:.0%} off")
     msg = (f"your {label} error matches none of semi-implicit, explicit or position-first Euler"
-           f" (closest: {SCHEME_NAMES[best]}, {residual:.0%} off{order_txt}){sign}")
+           f" (closest: {SCHEME_NAMES[best]}; {how}{order_txt}){sign}")
     if order is not None and order < 0.5:
         msg += "; an error that does not shrink with dt points to a modelling mistake (a force, a sign, a" \
                " constant), not to the integrator"

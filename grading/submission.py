@@ -2,7 +2,8 @@
 
 Three kinds (``docs/protocol.md``):
 
-- a Python file defining ``run(request: dict) -> dict`` (or a directory holding ``solution.py``):
+- a Python file defining ``run(request: dict) -> dict``, or a directory holding ``solution.py`` and
+  any helper modules it imports:
   all requests go to one child interpreter (``python -I -S`` with :mod:`grading.child_runner`), each
   with its own CPU and wall-clock timer; if the child dies, the request it was on gets the reason
   and a fresh child answers the rest;
@@ -21,7 +22,6 @@ import hashlib
 import json
 import os
 import shutil
-import stat
 import sys
 import tempfile
 import time
@@ -92,8 +92,8 @@ def locate(path: str | os.PathLike) -> Located:
 def fingerprint(loc: Located) -> str:
     """sha256 of the submission's files (names and contents), ignoring build outputs."""
     h = hashlib.sha256(loc.kind.encode())
-    root = loc.entry if loc.kind == "make" else loc.entry.parent
-    files = [loc.entry] if loc.kind != "make" else sorted(
+    root = loc.path if loc.path.is_dir() else loc.entry.parent
+    files = [loc.entry] if not loc.path.is_dir() else sorted(
         f for f in root.rglob("*") if f.is_file() and not (set(f.relative_to(root).parts[:-1]) & SKIP_DIRS)
         and f.suffix not in (".o", ".pyc"))
     for f in files:
@@ -208,29 +208,34 @@ class Submission:
         deadline = time.perf_counter() + self.limits.submission_wall_s
         if self.kind == "python":
             return self._answer_python(requests, deadline)
-        return [self._answer_exec(r, deadline) for r in requests]
+        lease = sandbox.sandbox_uid()  # one uid for this submission's processes, killed at the end
+        try:
+            return [self._answer_exec(r, deadline, lease) for r in requests]
+        finally:
+            if lease is not None:
+                lease.release()
 
     def _budget_error(self) -> Answer:
         return Answer(error=f"not run: the submission used up its total time budget of"
                             f" {self.limits.submission_wall_s:g} s on earlier requests")
 
-    def _answer_exec(self, request: Request, deadline: float) -> Answer:
+    def _answer_exec(self, request: Request, deadline: float, lease: sandbox._UidLease | None = None) -> Answer:
+        """One process per request, in a fresh directory; its leftovers are killed when it ends."""
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
             return self._budget_error()
         lim = self.limits.request
         if remaining < lim.wall_s:
             lim = sandbox.Limits(**{**lim.__dict__, "wall_s": remaining})
-        lease = sandbox.sandbox_uid()
         ws = sandbox.workspace(lease)
         try:
             out = sandbox.run([self._executable], lim, cwd=ws, stdin=json.dumps(request.to_json()).encode(),
-                              owner=lease)
+                              owner=lease, kill_leftovers=not lease)
         finally:
-            if lease is not None:
-                lease.release()
             sandbox.remove_tree(ws)
         if not out.ok:
+            if lease is not None:
+                sandbox.kill_uid(lease.uid)  # whatever it started must not outlive this request
             return Answer(error=out.failure(), wall_s=out.wall_s)
         try:
             return Answer(response=decode(out.stdout), wall_s=out.wall_s)
@@ -251,12 +256,17 @@ class Submission:
             outer = lim.scaled(len(pending))
             if remaining < outer.wall_s:
                 outer = sandbox.Limits(**{**outer.__dict__, "wall_s": remaining})
-            job = {"module": module, "cpu_s": lim.cpu_s, "wall_s": lim.wall_s,
+            job = {"module": module, "cpu_s": lim.cpu_s, "wall_s": lim.wall_s, "memory_mb": lim.memory_mb,
+                   "processes": lim.processes, "file_mb": lim.file_bytes >> 20,
                    "requests": [requests[i].to_json() for i in pending]}
             lease = sandbox.sandbox_uid()
             ws = sandbox.workspace(lease)
             try:
-                shutil.copyfile(self.located.entry, ws / module)
+                if self.located.path.is_dir():  # solution.py with its helper modules
+                    shutil.copytree(self.located.path, ws, dirs_exist_ok=True,
+                                    ignore=shutil.ignore_patterns(*SKIP_DIRS, "*.pyc"))
+                else:
+                    shutil.copyfile(self.located.entry, ws / module)
                 (ws / "_pbm_runner.py").write_bytes(_runner_source())
                 sandbox.give(ws, lease)
                 out = sandbox.run([sandbox_python(), "-I", "-S", "_pbm_runner.py"], outer, cwd=ws,
@@ -316,14 +326,17 @@ class SubmissionEngine(Implementation):
         self.submission = Submission(path, limits)
         self.path = path
         self._unsupported: dict[str, str] = {}
+        self._version: str | None = None
 
     @property
     def label(self) -> str:
         return f"student:{self.path}"
 
     def version(self) -> str:
-        return f"submission {self.submission.located.path.name} ({self.submission.kind}," \
-               f" sha256 {fingerprint(self.submission.located)[:12]})"
+        if self._version is None:
+            self._version = (f"submission {self.submission.located.path.name} ({self.submission.kind},"
+                             f" sha256 {fingerprint(self.submission.located)[:12]})")
+        return self._version
 
     def supports(self, model: str, scenario: str | None = None) -> str | None:
         if model not in OUTPUTS:
@@ -356,6 +369,3 @@ class SubmissionEngine(Implementation):
         result.wall_s = ans.wall_s
         return result
 
-
-def is_executable(path: Path) -> bool:
-    return path.is_file() and bool(path.stat().st_mode & (stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH))
