@@ -272,14 +272,15 @@ class ChildRunner:
     restarted for the next one; its stderr goes to a temporary file whose last line names the cause.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, command: list[str] | None = None) -> None:
+        self.command = command or [sys.executable, "-m", "comparisons.sweep"]
         self.proc: subprocess.Popen | None = None
         self.err = None
 
     def _start(self) -> None:
         self.err = tempfile.TemporaryFile(mode="w+")
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-        self.proc = subprocess.Popen([sys.executable, "-m", "comparisons.sweep"], stdin=subprocess.PIPE,
+        self.proc = subprocess.Popen(self.command, stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=self.err, text=True, env=env)
 
     def _stderr_tail(self) -> str:
@@ -336,7 +337,11 @@ class ChildRunner:
             if code < 0:
                 return {**base, "reason": f"engine process killed by {signal.Signals(-code).name} (crash)"}
             return {**base, "reason": f"engine process exited with status {code}: {tail}"}
-        msg = json.loads(line)
+        try:
+            msg = json.loads(line)
+        except json.JSONDecodeError:
+            self._kill()
+            return {**base, "reason": f"engine process printed something other than a record: {line[:80]!r}"}
         if "pbm_error" in msg:
             raise PbmError(msg["pbm_error"])
         return msg
