@@ -73,6 +73,9 @@ def plan(scenarios: list[catalog.Scenario], engines: list[str], support: dict[st
 
 
 def resolve_engines(engines: list[str] | None) -> list[str]:
+    """All registered engines and variants, or the named ones: an unknown name is an error; an engine that
+    is registered but fails to load is kept (every cell of its column then says why)."""
+    from pbm import registry
     from pbm.matrix import engine_labels
 
     if not engines:
@@ -82,6 +85,12 @@ def resolve_engines(engines: list[str] | None) -> list[str]:
         e = e.strip()
         if not e:
             raise PbmError("--engines has an empty name (use e.g. --engines reference,mujoco:rk4)")
+        try:
+            registry.get(e)
+        except PbmError:  # unknown engine or variant, a student path that is not there
+            raise
+        except Exception:  # noqa: BLE001 - registered but broken: reported in the matrix, not fatal
+            pass
         if e not in out:
             out.append(e)
     return out

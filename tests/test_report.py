@@ -1,0 +1,185 @@
+"""The report: built from a small run, rendered again from its results.json alone, self-contained
+(no external references), and loaded by a real browser (headless Chromium) that shows the plots."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from comparisons.sweep import LadderConfig
+from pbm.errors import PbmError
+from reports.build import build_report, load_results, render_report
+from reports.theme import page
+
+SCENARIOS = ["free_fall", "inertia_sphere", "hard_stiff_drag", "hard_dilation_extremes"]
+SMALL = LadderConfig(dt_max=1 / 30, dt_min=1 / 30 / 2**4, repeats=1, max_steps=5000)
+
+
+@pytest.fixture(scope="module")
+def small_report(tmp_path_factory) -> Path:
+    """A real run on the reference engine (in child processes, as `pbm report` does), kept small."""
+    out = tmp_path_factory.mktemp("report")
+    build_report(str(out), quick=True, engines=["reference"], executor="serial", scenarios=SCENARIOS,
+                 config=SMALL, argv=["pbm", "report", "--quick"], progress=False)
+    return out
+
+
+class Refs(HTMLParser):
+    """Every attribute value that could make a browser fetch something, and every tag seen."""
+
+    FETCHING = {"src", "href", "xlink:href", "action", "data", "poster", "srcset", "background", "formaction"}
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.refs: list[tuple[str, str, str]] = []
+        self.tags: dict[str, int] = {}
+
+    def handle_starttag(self, tag, attrs):
+        self.tags[tag] = self.tags.get(tag, 0) + 1
+        for k, v in attrs:
+            if k in self.FETCHING and v is not None:
+                self.refs.append((tag, k, v))
+
+
+def external_references(html: str) -> list[str]:
+    """Anything that would load from outside the file: attributes other than in-page anchors, CSS url()
+    other than url(#id), @import, and link/iframe/img/object/embed elements."""
+    p = Refs()
+    p.feed(html)
+    bad = [f"<{t} {k}={v!r}>" for t, k, v in p.refs if not v.startswith("#")]
+    bad += [f"<{t}>" for t in ("link", "iframe", "img", "object", "embed", "base") if p.tags.get(t)]
+    bad += [m for m in re.findall(r"url\(\s*['\"]?([^)'\"]*)", html) if not m.startswith("#")]
+    bad += re.findall(r"@import[^;]*", html)
+    bad += [f"<script src>" for _ in re.finditer(r"<script[^>]*\bsrc=", html)]
+    return bad
+
+
+def test_results_json_keeps_everything(small_report: Path):
+    data = json.loads((small_report / "results.json").read_text())  # strict JSON: NaN kept as strings
+    assert data["complete"] is True and data["command"] == "pbm report --quick"
+    assert data["git_revision"] and data["machine"]["cores_usable"] >= 1 and data["packages"]["numpy"]
+    lad = next(x for x in data["ladders"] if x["scenario"] == "free_fall")
+    assert len(lad["points"]) == len(SMALL.dts()) and lad["fit"]["order"] == pytest.approx(1.0, abs=1e-6)
+    assert lad["default"]["status"] == "ok" and lad["default"]["trajectory"]["t"]
+    static = next(x for x in data["ladders"] if x["scenario"] == "inertia_sphere")
+    assert static["points"] == [] and static["default"]["passed"] is True
+    drag = next(x for x in data["hard_cases"] if x["scenario"] == "hard_stiff_drag")
+    assert drag["survived"] is False and drag["largest_stable_dt"]["kind"] == "bracket"
+    assert data["timing"]["engine_s"] > 0 and data["timing"]["render_s"] > 0
+
+
+def test_page_is_self_contained_and_has_its_parts(small_report: Path):
+    html = (small_report / "index.html").read_text()
+    assert external_references(html) == []
+    assert "http://" not in html and "https://" not in html
+    for anchor in ("summary", "model-particle", "sc-free_fall", "hard-cases", "hc-hard_stiff_drag", "appendix"):
+        assert f'id="{anchor}"' in html
+    section = html[html.index('id="sc-free_fall"'):html.index('id="model-inertia"')]
+    kinds = re.findall(r'<figure class="plot ([a-z-]+)"><svg', section)
+    assert kinds == ["trajectory", "convergence", "work-precision"]
+    assert 'table class="sortable' in html and "<script>" in html and "@media print" in html
+    assert "pbm report --quick" in html  # the command that reproduces the page
+    assert "slides' formula as written" in html  # the naive dilation row
+
+
+def test_page_renders_again_from_results_json_alone(small_report: Path, tmp_path: Path):
+    data = load_results(small_report / "results.json")
+    path = render_report(data, tmp_path)
+    again = path.read_text()
+    first = (small_report / "index.html").read_text()
+    strip = lambda s: re.sub(r'data-plot="\d+"|pbm\d+', "", s)  # noqa: E731 - per-process id salts
+    assert strip(again).count("<svg") == strip(first).count("<svg") > 0
+    assert len(again) == pytest.approx(len(first), rel=0.01)
+
+
+def test_incomplete_results_still_render(small_report: Path, tmp_path: Path):
+    data = load_results(small_report / "results.json")
+    data["complete"] = False
+    data["ladders"] = [x for x in data["ladders"] if x["scenario"] != "free_fall"]
+    data["errors"].append({"scenario": "free_fall", "engine": "reference", "task": "ladder",
+                           "reason": "RuntimeError: worker died"})
+    html = render_report(data, tmp_path).read_text()
+    assert "incomplete" in html and "worker died" in html and "not run" in html
+
+
+def test_bad_input_is_one_line(tmp_path: Path):
+    bad = tmp_path / "results.json"
+    bad.write_text("{not json")
+    with pytest.raises(PbmError, match="not valid JSON"):
+        load_results(bad)
+    bad.write_text('{"schema": "other"}')
+    with pytest.raises(PbmError, match="not a pbm report results file"):
+        load_results(bad)
+    with pytest.raises(PbmError, match="unknown scenario"):
+        build_report(str(tmp_path), scenarios=["no_such"], engines=["reference"], progress=False)
+    with pytest.raises(PbmError, match="unknown engine"):
+        build_report(str(tmp_path), scenarios=["free_fall"], engines=["nope"], executor="serial", progress=False)
+    with pytest.raises(PbmError, match="executor"):
+        build_report(str(tmp_path), executor="threads", progress=False)
+
+
+def test_a_failing_render_keeps_results_json(tmp_path: Path, monkeypatch):
+    import reports.render
+
+    def boom(results):
+        raise RuntimeError("template broke")
+
+    monkeypatch.setattr(reports.render, "render_page", boom)
+    with pytest.raises(RuntimeError, match="template broke"):
+        build_report(str(tmp_path), engines=["reference"], executor="serial", scenarios=["inertia_sphere"],
+                     config=SMALL, progress=False)
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert data["complete"] is True and data["ladders"][0]["default"]["passed"] is True
+
+
+def test_theme_page_is_a_complete_document():
+    html = page("A <title>", "<p>body</p>")
+    assert html.startswith("<!doctype html>") and "<title>A &lt;title&gt;</title>" in html
+    assert "<p>body</p>" in html and external_references(html) == []
+
+
+# -- a real browser ----------------------------------------------------------------------------------
+
+def chromium() -> str:
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    if exe is None:
+        if os.environ.get("CI"):
+            pytest.fail("chromium is not installed in CI (the Makefile's `chromium` target installs it)")
+        pytest.skip("chromium not installed (Debian: apt-get install chromium, or `make chromium`)")
+    return exe
+
+
+def browser(exe: str, profile: Path, *args: str) -> subprocess.CompletedProcess:
+    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           f"--user-data-dir={profile}", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+
+
+def test_chromium_loads_the_page_and_shows_the_plots(small_report: Path, tmp_path: Path):
+    exe = chromium()
+    url = (small_report / "index.html").resolve().as_uri()
+    dom = browser(exe, tmp_path / "p1", "--dump-dom", url)
+    assert dom.returncode == 0, dom.stderr[-500:]
+    # the browser parsed the inline SVGs into elements (its serialised DOM has them, with their paths)
+    assert dom.stdout.count("<svg") >= 4 and dom.stdout.count("<path") > 50
+    assert 'id="pass-matrix"' in dom.stdout
+    png = tmp_path / "shot.png"
+    shot = browser(exe, tmp_path / "p2", f"--screenshot={png}", "--window-size=1280,2000", url)
+    assert shot.returncode == 0 and png.exists(), shot.stderr[-500:]
+    from matplotlib.image import imread
+
+    img = imread(str(png))[..., :3]
+    assert img.shape[0] == 2000 and img.shape[1] == 1280
+    # not blank: a white page has zero variance; text, tables and badges give a spread of grey levels
+    assert float(np.var(img)) > 1e-3
+    colourful = np.mean(np.ptp(img, axis=2) > 0.15)  # the pass/fail badges and links are coloured
+    assert colourful > 1e-4
