@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: all report report-quick test test-slow bench clean distclean
+.PHONY: all report report-quick test test-slow bench chromium clean distclean
 
 all: test
 
@@ -22,8 +22,18 @@ report: $(STAMP)
 report-quick: $(STAMP)
 	$(BIN)/pbm report --quick
 
-test: $(STAMP)
+test: $(STAMP) chromium
 	$(BIN)/python -m pytest -n 2 -q
+
+# Debian's chromium, for the report's headless-browser test (about 30 s to install; skipped when present).
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "note: chromium is not installed and this is not root; the browser test will be skipped" \
+	         "(install Debian's chromium package)"; \
+	  fi; }
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow
