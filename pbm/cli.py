@@ -146,12 +146,21 @@ def _print_record(rec: dict[str, Any]) -> None:
 @click.option("--executor", default="process", show_default=True,
               help="'process' (local processes), 'serial', or dask://HOST:PORT")
 @click.option("--workers", type=int, default=None, help="local worker processes (default: all cores)")
-def report_cmd(quick: bool, out_dir: str, engines: str | None, executor: str, workers: int | None) -> None:
+@click.option("--scenarios", default=None, help="comma-separated scenarios (default: the whole catalog)")
+@click.option("--dt-max", type=float, default=None, help="largest step of the ladder, s (default 1/30)")
+@click.option("--dt-min", type=float, default=None, help="smallest step of the ladder, s (default 1e-5; quick 1e-4)")
+@click.option("--max-steps", type=int, default=None, help="skip ladder points needing more steps (2e5; quick 2e4)")
+@click.option("--repeats", type=int, default=None, help="timed runs per point, minimum taken (3; quick 1)")
+def report_cmd(quick: bool, out_dir: str, engines: str | None, executor: str, workers: int | None,
+               scenarios: str | None, dt_max: float | None, dt_min: float | None, max_steps: int | None,
+               repeats: int | None) -> None:
     """Run the whole comparison and write reports/out/index.html and results.json."""
     from reports.build import build_report
 
     path = build_report(out_dir=out_dir, quick=quick, engines=engines.split(",") if engines else None,
-                        executor=executor, workers=workers, argv=sys.argv)
+                        executor=executor, workers=workers, argv=sys.argv,
+                        scenarios=scenarios.split(",") if scenarios else None,
+                        ladder={"dt_max": dt_max, "dt_min": dt_min, "max_steps": max_steps, "repeats": repeats})
     click.echo(f"wrote {path}")
 
 

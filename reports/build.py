@@ -105,10 +105,11 @@ def resolve_scenarios(names: list[str] | None) -> list[catalog.Scenario]:
 def build_report(out_dir: str = "reports/out", quick: bool = False, engines: list[str] | None = None,
                  executor: str = "process", workers: int | None = None, argv: list[str] | None = None,
                  scenarios: list[str] | None = None, config: LadderConfig | None = None,
-                 progress: bool = True) -> Path:
+                 progress: bool = True, ladder: dict[str, Any] | None = None) -> Path:
     """Run everything and write ``out_dir/results.json`` and ``out_dir/index.html``; returns the page's path.
 
-    ``scenarios`` restricts the catalog; ``config`` overrides the ladder (default: full, or quick).
+    ``scenarios`` restricts the catalog; ``config`` replaces the ladder (default: full, or quick) and
+    ``ladder`` changes some of its fields (dt_max, dt_min, max_steps, repeats, …; None values ignored).
     """
     from pbm.executor import parse_executor, run_all
     from pbm.matrix import support_matrix
@@ -118,6 +119,17 @@ def build_report(out_dir: str = "reports/out", quick: bool = False, engines: lis
     if workers is not None and workers < 1:
         raise PbmError(f"--workers must be at least 1, got {workers}")
     config = config or (LadderConfig.quick() if quick else LadderConfig())
+    changes = {k: v for k, v in (ladder or {}).items() if v is not None}
+    if changes:
+        from dataclasses import fields, replace
+
+        known = {f.name for f in fields(LadderConfig)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise PbmError(f"unknown ladder setting {unknown[0]!r} (settings: {', '.join(sorted(known))})")
+        config = replace(config, **changes)
+    if config.max_steps < 1 or config.repeats < 1:
+        raise PbmError(f"--max-steps and --repeats must be at least 1, got {config.max_steps} and {config.repeats}")
     config.dts()  # validates the ladder
     bisect = BISECT_QUICK if quick else BISECT_FULL
     engine_list = resolve_engines(engines)
