@@ -57,7 +57,7 @@ def _explicit_particles(req: Request, bounce: bool = False) -> tuple[np.ndarray,
                     hit = True
             if hit:
                 impacts.append(k * dt)
-            if prev_vy > 0 >= v[0, 1]:
+            if prev_vy > 0 >= v[0, 1] and impacts:
                 apexes.append(top)
             top = x[0, 1] if hit else max(top, x[0, 1])
             prev_vy = v[0, 1]

@@ -84,7 +84,7 @@ def bouncing_ball(req):
                 impact = True
         if impact:
             impacts.append(k * dt)
-        if prev_vy > 0 >= v[1]:  # rising → falling: the highest height since the last impact is an apex
+        if prev_vy > 0 >= v[1] and impacts:  # rising → falling after an impact: the highest point is an apex
             apexes.append(top)
         top = x[1] if impact else max(top, x[1])
         prev_vy = v[1]

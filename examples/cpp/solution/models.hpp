@@ -110,7 +110,7 @@ inline Json bouncing_ball(const Json& req) {
             if (v[1] < 0) { v[1] = -e * v[1]; impact = true; }
         }
         if (impact) impacts.push_back(k * dt);
-        if (prev_vy > 0 && v[1] <= 0) apexes.push_back(top);  // rising -> falling: an apex
+        if (prev_vy > 0 && v[1] <= 0 && !impacts.empty()) apexes.push_back(top);  // rising -> falling after an impact
         top = impact ? x[1] : std::max(top, x[1]);
         prev_vy = v[1];
         if (sample[k]) { ts.push_back(k * dt); xs.push_back(x); vs.push_back(v); }
