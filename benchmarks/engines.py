@@ -1,0 +1,349 @@
+"""Engine benchmark: each adapter against a bare loop over the same engine API, and the reference
+particle system's throughput against the fastest engine.  Figures only, never assertions.
+
+Overhead.  For pymunk, PyBullet and MuJoCo (Euler), the adapter (``Implementation.run``) and a loop
+written here directly with the engine's API run the same scene — the same bodies and settings the
+adapter builds, the same number of steps, the same state read-out at the same sample steps — side by
+side in one run, at 1 body (free_fall) and at 1000 bodies (particle_explosion, n = 1000).  Each is
+warmed up once and then timed ``repeats`` times, adapter and bare loop interleaved (a, b, a, b, …) so
+a change of the machine's load hits both alike; the minimum counts.  Two figures per row:
+
+- stepping: steps/s over the timed region alone (the adapter's own ``Result.wall_s``, which times the
+  stepping and the read-out; the bare loop times the same region);
+- end to end: the whole call, scene building and result packing included.
+
+overhead = t_adapter / t_bare − 1 (goal: under 15 % on stepping).
+
+Throughput.  Body-steps/s of the reference particle system (``ReferenceEngine`` on the explosion,
+its ``Result.wall_s``) at 1e5 particles against the engine with the highest bare body-steps/s at 1000
+bodies, run bare at 1e5 bodies on the same scene (goal: reference ≥ 2× pymunk).  pymunk is planar, so
+its explosion drops the z velocities: every body still costs one integration per step.
+
+Reproduce: ``pbm bench --only engines`` (``--quick`` for a short run).  The machine is shared and
+noisy: compare the ratios of one run, not absolute figures across runs.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from pbm import registry
+from pbm import scenario as catalog
+from pbm.protocol import Request
+
+ENGINES = ("pymunk", "pybullet", "mujoco")
+WARM_STEPS = 5  # untimed steps of the same scene before a throughput measurement
+BaseLoop = Callable[[Request], float]  # runs the scene, returns the seconds of its timed region
+
+
+# -- bare loops: the same scenes as the adapters, written directly against each engine ----------
+
+def _y_to_z(v: Any) -> list[float]:
+    return [float(v[0]), -float(v[2]), float(v[1])]
+
+
+def _gaps(req: Request) -> list[int]:
+    s = req.sample_steps()
+    return [b - a for a, b in zip(s[:-1], s[1:])]
+
+
+def bare_pymunk_particle(req: Request) -> float:
+    import pymunk
+
+    p = req.params
+    space = pymunk.Space()
+    space.gravity = (p["g"][0], p["g"][1])
+    body = pymunk.Body(p["mass"], math.inf)
+    body.position = (p["x0"][0], p["x0"][1])
+    body.velocity = (p["v0"][0], p["v0"][1])
+    space.add(body)
+    step, dt, xs, vs = space.step, req.dt, [body.position], [body.velocity]
+    t0 = time.perf_counter()
+    for gap in _gaps(req):
+        for _ in range(gap):
+            step(dt)
+        xs.append(body.position)
+        vs.append(body.velocity)
+    return time.perf_counter() - t0
+
+
+def bare_pymunk_particle_system(req: Request, warm_steps: int = 0, time_readout: bool = True) -> float:
+    """The explosion in pymunk's plane (z velocities dropped): n shapeless bodies of 1 kg.  ``warm_steps``
+    untimed steps first (a fresh space's first step costs ~70 steps: 92 ms at 1e5 bodies); the final
+    read-out (2n Vec2d objects) is timed only with ``time_readout``."""
+    import pymunk
+
+    p = req.params
+    space = pymunk.Space()
+    space.gravity = (p["g"][0], p["g"][1])
+    bodies = []
+    for v in p["initial_velocities"]:
+        b = pymunk.Body(1.0, math.inf)
+        b.position = (p["x0"][0], p["x0"][1])
+        b.velocity = (v[0], v[1])
+        bodies.append(b)
+    space.add(*bodies)
+    step, dt = space.step, req.dt
+    for _ in range(warm_steps):
+        step(dt)
+    t0 = time.perf_counter()
+    for _ in range(req.steps):
+        step(dt)
+    t1 = time.perf_counter()
+    _ = [(b.position, b.velocity) for b in bodies]
+    return (time.perf_counter() if time_readout else t1) - t0
+
+
+def _pybullet_client():
+    import pybullet as pb
+
+    from adapters.common import c_output_silenced
+
+    with c_output_silenced(1, 2):
+        return pb, pb.connect(pb.DIRECT)
+
+
+def bare_pybullet_particle(req: Request) -> float:
+    pb, cid = _pybullet_client()
+    try:
+        p = req.params
+        pb.setTimeStep(req.dt, physicsClientId=cid)
+        pb.setGravity(*_y_to_z(p["g"]), physicsClientId=cid)
+        body = pb.createMultiBody(baseMass=p["mass"], baseCollisionShapeIndex=-1, basePosition=_y_to_z(p["x0"]),
+                                  physicsClientId=cid)
+        pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        pb.resetBaseVelocity(body, linearVelocity=_y_to_z(p["v0"]), physicsClientId=cid)
+        step, get_x, get_v = pb.stepSimulation, pb.getBasePositionAndOrientation, pb.getBaseVelocity
+        xs, vs = [get_x(body, physicsClientId=cid)[0]], [get_v(body, physicsClientId=cid)[0]]
+        t0 = time.perf_counter()
+        for gap in _gaps(req):
+            for _ in range(gap):
+                step(physicsClientId=cid)
+            xs.append(get_x(body, physicsClientId=cid)[0])
+            vs.append(get_v(body, physicsClientId=cid)[0])
+        return time.perf_counter() - t0
+    finally:
+        pb.disconnect(physicsClientId=cid)
+
+
+def bare_pybullet_particle_system(req: Request, warm_steps: int = 0, time_readout: bool = True) -> float:
+    pb, cid = _pybullet_client()
+    try:
+        p = req.params
+        pb.setTimeStep(req.dt, physicsClientId=cid)
+        pb.setGravity(*_y_to_z(p["g"]), physicsClientId=cid)
+        v0 = p["initial_velocities"]
+        ids = pb.createMultiBody(baseMass=1.0, baseCollisionShapeIndex=-1, batchPositions=[_y_to_z(p["x0"])] * len(v0),
+                                 physicsClientId=cid)
+        ids = [ids] if isinstance(ids, int) else list(ids)
+        for body, v in zip(ids, v0):
+            pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+            pb.resetBaseVelocity(body, linearVelocity=_y_to_z(v), physicsClientId=cid)
+            pb.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=cid)
+        step, get_x, get_v = pb.stepSimulation, pb.getBasePositionAndOrientation, pb.getBaseVelocity
+        for _ in range(warm_steps):
+            step(physicsClientId=cid)
+        t0 = time.perf_counter()
+        for _ in range(req.steps):
+            step(physicsClientId=cid)
+        t1 = time.perf_counter()
+        _ = [get_x(b, physicsClientId=cid)[0] for b in ids], [get_v(b, physicsClientId=cid)[0] for b in ids]
+        return (time.perf_counter() if time_readout else t1) - t0
+    finally:
+        pb.disconnect(physicsClientId=cid)
+
+
+def _mujoco_free_bodies(n: int, mass: float, g: list[float], dt: float):
+    import mujoco
+
+    i = repr(mass * 1e-2)
+    bodies = "".join(f'<body><freejoint/><inertial pos="0 0 0" mass="{mass!r}" diaginertia="{i} {i} {i}"/></body>'
+                     for _ in range(n))
+    xml = (f'<mujoco><size memory="{max(1, math.ceil(n / 1000))}M"/><option timestep="{dt!r}" integrator="Euler"'
+           f' gravity="{" ".join(repr(c) for c in g)}"><flag autoreset="disable" contact="disable"/></option>'
+           f"<worldbody>{bodies}</worldbody></mujoco>")
+    model = mujoco.MjModel.from_xml_string(xml)
+    return mujoco, model, mujoco.MjData(model)
+
+
+def bare_mujoco_particle(req: Request) -> float:
+    p = req.params
+    mujoco, model, data = _mujoco_free_bodies(1, p["mass"], _y_to_z(p["g"]), req.dt)
+    data.qpos[0:3] = _y_to_z(p["x0"])
+    data.qvel[0:3] = _y_to_z(p["v0"])
+    step, qs, vs = mujoco.mj_step, [data.qpos.copy()], [data.qvel.copy()]
+    t0 = time.perf_counter()
+    for gap in _gaps(req):
+        step(model, data, nstep=gap)
+        qs.append(data.qpos.copy())
+        vs.append(data.qvel.copy())
+    return time.perf_counter() - t0
+
+
+def bare_mujoco_particle_system(req: Request, warm_steps: int = 0, time_readout: bool = True) -> float:
+    p = req.params
+    v0 = np.asarray(p["initial_velocities"], dtype=float)
+    n = len(v0)
+    mujoco, model, data = _mujoco_free_bodies(n, 1.0, _y_to_z(p["g"]), req.dt)
+    data.qpos.reshape(n, 7)[:, 0:3] = _y_to_z(p["x0"])
+    data.qvel.reshape(n, 6)[:, 0:3] = np.column_stack([v0[:, 0], -v0[:, 2], v0[:, 1]])
+    if warm_steps:
+        mujoco.mj_step(model, data, nstep=warm_steps)
+    t0 = time.perf_counter()
+    mujoco.mj_step(model, data, nstep=req.steps)
+    t1 = time.perf_counter()
+    _ = data.qpos.reshape(n, 7)[:, 0:3].copy(), data.qvel.reshape(n, 6)[:, 0:3].copy()
+    return (time.perf_counter() if time_readout else t1) - t0
+
+
+BARE: dict[tuple[str, str], BaseLoop] = {
+    ("pymunk", "particle"): bare_pymunk_particle,
+    ("pymunk", "particle_system"): bare_pymunk_particle_system,
+    ("pybullet", "particle"): bare_pybullet_particle,
+    ("pybullet", "particle_system"): bare_pybullet_particle_system,
+    ("mujoco", "particle"): bare_mujoco_particle,
+    ("mujoco", "particle_system"): bare_mujoco_particle_system,
+}
+
+
+# -- timing ------------------------------------------------------------------------------------
+
+def best_of(fn: Callable[[], float | None], repeats: int) -> tuple[float, float]:
+    """(min timed region, min end-to-end) over ``repeats`` calls after one warm-up call; ``fn`` returns
+    the seconds of its own timed region (or None to use the end-to-end time)."""
+    return side_by_side([fn], repeats)[0]
+
+
+def side_by_side(fns: list[Callable[[], float | None]], repeats: int) -> list[tuple[float, float]]:
+    """Like :func:`best_of` for several functions, interleaved (a, b, a, b, …) so that a change in the
+    machine's load during the run hits all of them alike; one warm-up call each first."""
+    for fn in fns:
+        fn()
+    best = [[math.inf, math.inf] for _ in fns]
+    for _ in range(repeats):
+        for fn, b in zip(fns, best):
+            t0 = time.perf_counter()
+            inner = fn()
+            t = time.perf_counter() - t0
+            b[1] = min(b[1], t)
+            b[0] = min(b[0], t if inner is None else inner)
+    return [(a, t) for a, t in best]
+
+
+def machine_line() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            cpu = next((ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name")), cpu)
+    except OSError:
+        pass
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
+    return f"{cpu}; {os.cpu_count()} cores ({usable} usable); load average {load}; Python {platform.python_version()}"
+
+
+def versions() -> list[str]:
+    out = [f"numpy {np.__version__}"]
+    for name in (*ENGINES, "reference"):
+        try:
+            out.append(registry.get(name).version())
+        except Exception as exc:  # noqa: BLE001 - a missing adapter is reported, the rest goes on
+            out.append(f"{name}: not available ({type(exc).__name__}: {exc})")
+    return out
+
+
+def _adapter(name: str, req: Request):
+    """The adapter, or the sentence why it cannot run ``req``."""
+    try:
+        impl = registry.get(name)
+    except Exception as exc:  # noqa: BLE001
+        return f"{type(exc).__name__}: {exc}"
+    why = impl.supports(req.model, req.scenario)
+    return why if why is not None else impl
+
+
+def _fmt_rate(x: float) -> str:
+    if not math.isfinite(x):
+        return "—"
+    for unit, scale in (("G", 1e9), ("M", 1e6), ("k", 1e3)):
+        if x >= scale:
+            return f"{x / scale:.3g} {unit}"
+    return f"{x:.3g}"
+
+
+def overhead_rows(quick: bool, repeats: int) -> dict[str, float]:
+    """Print the overhead table; returns engine → bare body-steps/s at 1000 bodies."""
+    scenes = [
+        ("free_fall", None, 1.0 if quick else 10.0),
+        ("particle_explosion", {"n": 1000}, 0.1 if quick else 1.0),
+    ]
+    print(f"{'engine':9} {'scene':22} {'bodies':>6} {'steps':>6} │ {'adapter steps/s':>15} {'bare steps/s':>12}"
+          f" {'overhead':>9} │ {'end-to-end overhead':>19}")
+    rates: dict[str, float] = {}
+    for engine in ENGINES:
+        for name, overrides, duration in scenes:
+            req = catalog.get(name).request(overrides=overrides, duration=duration)
+            n = int(req.params.get("n", 1))
+            bare = BARE[(engine, req.model)]
+            impl = _adapter(engine, req)
+            label = f"{name}" + (f" n={n}" if overrides else "")
+            head = f"{engine:9} {label:22} {n:>6} {req.steps:>6} │"
+            if isinstance(impl, str):
+                ((b_region, _),) = side_by_side([lambda: bare(req)], repeats)
+            else:
+                (a_region, a_total), (b_region, b_total) = side_by_side([lambda: impl.run(req).wall_s,
+                                                                         lambda: bare(req)], repeats)
+            if req.model == "particle_system":
+                rates[engine] = n * req.steps / b_region
+            if isinstance(impl, str):
+                print(f"{head} {'not available: ' + impl}  (bare loop: {_fmt_rate(req.steps / b_region)} steps/s)")
+                continue
+            print(f"{head} {_fmt_rate(req.steps / a_region):>15} {_fmt_rate(req.steps / b_region):>12}"
+                  f" {a_region / b_region - 1:>+9.1%} │ {a_total / b_total - 1:>+19.1%}")
+    return rates
+
+
+def throughput(quick: bool, repeats: int, rates: dict[str, float]) -> None:
+    """Stepping only, on both sides: the reference's Result.wall_s times ``step_many`` alone, and the
+    engine's bare loop is timed without its final read-out (for pymunk, 2n Vec2d objects whose
+    allocation sets off Python's cyclic GC over all n bodies: ~3× the 100 steps at 1e5 bodies)."""
+    n = 100_000
+    steps = 20 if quick else 100
+    dt = 1e-3
+    req = catalog.get("particle_explosion").request(dt=dt, overrides={"n": n}, duration=steps * dt)
+    print(f"\nparticle throughput, {n} particles × {req.steps} steps, stepping only (body-steps/s):")
+    if not rates:
+        print("  no engine measured at 1000 bodies: nothing to compare")
+        return
+    print("  bare loops at 1000 bodies (fresh scene, read-out included): "
+          + ", ".join(f"{e} {_fmt_rate(r)}" for e, r in rates.items()))
+    fastest = max(rates, key=rates.get)
+    if fastest == "mujoco":
+        print("  (MuJoCo's XML compile grows superlinearly with n — 31 s for 10 000 bodies — so it is not run at 1e5)")
+    ref, bare = registry.get("reference"), BARE[(fastest, "particle_system")]
+    (r_region, _), (cold, _), (warm, _) = side_by_side([
+        lambda: ref.run(req).wall_s,
+        lambda: bare(req, time_readout=False),
+        lambda: bare(req, warm_steps=WARM_STEPS, time_readout=False),
+    ], max(2, repeats // 2))
+    ref_rate, e_rate = n * req.steps / r_region, n * req.steps / warm
+    print(f"  {'reference (numpy ParticleSystem.step_many)':44} {_fmt_rate(ref_rate):>8}")
+    print(f"  {fastest + ' (bare, the fastest at 1000 bodies)':44} {_fmt_rate(e_rate):>8}   after {WARM_STEPS} untimed"
+          f" steps; {_fmt_rate(n * req.steps / cold)} from a fresh scene (its first step included)")
+    print(f"  reference / {fastest} = {ref_rate / e_rate:.2f}×  (goal ≥ 2× pymunk)")
+
+
+def bench(quick: bool) -> None:
+    repeats = 3 if quick else 7
+    print(f"machine: {machine_line()}")
+    print("versions: " + "; ".join(versions()))
+    print(f"command: pbm bench --only engines{' --quick' if quick else ''}  (warm-up, then min of {repeats})\n")
+    rates = overhead_rows(quick, repeats)
+    throughput(quick, repeats, rates)
