@@ -341,7 +341,7 @@ class MujocoEngine(Implementation):
         n = len(v0)
         gravity, gwhy = self._gravity(p["g"])
         bodies = "".join(self._free_body(f"p{i}", 1.0) for i in range(n))
-        arena_mb = max(1, math.ceil(n / 1000))  # ~100 bytes per body are used; MuJoCo's default grows as nv²
+        arena_mb = max(1, math.ceil(n * 4096 / 2**20))  # 4 KiB per body; MuJoCo's default grows as nv²
         xml = (f'<mujoco model="pbm-particle_system"><size memory="{arena_mb}M"/>'
                f"{self._option(request.dt, gravity, NO_CONTACT)}<worldbody>{bodies}</worldbody></mujoco>")
         model, data = self._compile(xml)
@@ -361,8 +361,9 @@ class MujocoEngine(Implementation):
         cfg = self._common_config(request.dt, gravity, gwhy)
         cfg["size.memory"] = Setting(f"{arena_mb}M", "MuJoCo's estimate",
                                      "the default arena grows with the square of the degrees of freedom (1.8 GB"
-                                     " reserved for 1000 free bodies, allocation failure at 10 000); n free bodies"
-                                     " use about 100 bytes each")
+                                     " reserved for 1000 free bodies, allocation failure at 10 000); a free body"
+                                     " needs ~100 bytes with Euler and RK4 and 1.7 KiB with the implicit"
+                                     " integrators (their velocity derivatives), so 4 KiB each")
         return self.result(request, values, config=cfg, notes=[self._integrator_note()], wall_s=timer.wall_s,
                            steps=request.steps)
 

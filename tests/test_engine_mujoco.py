@@ -147,6 +147,14 @@ def test_explosion_every_particle_is_the_slides_scheme():
     assert diff.max() <= theory.roundoff(rec["steps"], 10.0)
 
 
+@pytest.mark.parametrize("engine", ALL)
+def test_explosion_runs_on_every_variant_at_1000_bodies(engine):
+    """The arena MuJoCo gets (4 KiB per body) must hold each integrator's workspace at n = 1000: the
+    implicit ones need 1.7 KiB per body for their velocity derivatives.  Ten steps suffice to use it."""
+    rec = run_case("particle_explosion", engine, duration=0.01)
+    assert rec["status"] == "ok" and rec["passed"], rec.get("reason")
+
+
 # -- the hovercraft: first order, and RK4 fourth order ----------------------------------------
 
 @pytest.mark.parametrize("engine", ALL)
