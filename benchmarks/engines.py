@@ -166,7 +166,7 @@ def _mujoco_free_bodies(n: int, mass: float, g: list[float], dt: float):
     i = repr(mass * 1e-2)
     bodies = "".join(f'<body><freejoint/><inertial pos="0 0 0" mass="{mass!r}" diaginertia="{i} {i} {i}"/></body>'
                      for _ in range(n))
-    xml = (f'<mujoco><size memory="{max(1, math.ceil(n / 1000))}M"/><option timestep="{dt!r}" integrator="Euler"'
+    xml = (f'<mujoco><size memory="{max(1, math.ceil(n * 4096 / 2**20))}M"/><option timestep="{dt!r}" integrator="Euler"'
            f' gravity="{" ".join(repr(c) for c in g)}"><flag autoreset="disable" contact="disable"/></option>'
            f"<worldbody>{bodies}</worldbody></mujoco>")
     model = mujoco.MjModel.from_xml_string(xml)
