@@ -473,9 +473,14 @@ def test_impact_times_meet_the_rigid_contact_bound():
 @pytest.mark.slow
 @pytest.mark.parametrize("engine", ALL)
 def test_every_cell_answers(engine):
-    """Every catalog scenario on every variant: a record with status ok or a reason (slow: ~90 cells)."""
+    """Every catalog scenario on every variant answers: a record with status ok, or unsupported with the
+    reason, or — for a run that diverges (the hard cases) — failed on non-finite values with MuJoCo's own
+    warning in the notes (slow: ~120 cells)."""
     for name in catalog.catalog():
         rec = run_case(name, engine, trajectories=False)
-        assert rec["status"] in ("ok", "unsupported"), (name, rec.get("reason"))
-        if rec["status"] == "unsupported":
-            assert rec["reason"]
+        if rec["status"] == "failed":
+            assert rec["reason"] == "non-finite values in the result", (name, rec["reason"])
+            assert any(n.startswith("MuJoCo warned") for n in rec["notes"]), name
+        else:
+            assert rec["status"] in ("ok", "unsupported"), (name, rec.get("reason"))
+            assert rec["status"] == "ok" or rec["reason"]
