@@ -73,12 +73,20 @@ def dt_text(lsd: dict[str, Any] | None) -> str:
     return "unknown (a probe could not run)"
 
 
+def dt_short(lsd: dict[str, Any] | None) -> str:
+    """The largest stable dt in a few characters: '≥ 0.0333 s', '< 1e-4 s', '0.0198 s'."""
+    if not lsd or lsd.get("kind") in (None, "unknown"):
+        return "?"
+    prefix = {"at_least": "≥ ", "below": "< "}.get(lsd["kind"], "")
+    return f"{prefix}{fmt(lsd.get('dt'), 3)} s"
+
+
 def _env() -> jinja2.Environment:
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(Path(__file__).parent / "templates")),
                              autoescape=True, trim_blocks=True, lstrip_blocks=True,
                              undefined=jinja2.StrictUndefined)
     env.filters.update(fmt=fmt, sortkey=sortkey, num=num)
-    env.globals.update(badge=badge, dt_text=dt_text, isfinite=lambda x: math.isfinite(num(x)))
+    env.globals.update(badge=badge, dt_text=dt_text, dt_short=dt_short, isfinite=lambda x: math.isfinite(num(x)))
     return env
 
 
