@@ -46,7 +46,11 @@ def grade_cmd(submissions: tuple[str, ...], rubric_path: str | None, out_dir: st
         raise PbmError("no submissions given (pbm grade SUBMISSION... ; --help for the options)")
     from pbm.executor import parse_executor
 
+    from .submission import locate
+
     parse_executor(executor)
+    for p in paths:  # bad paths fail before any work
+        locate(p)
     rub = rubric_mod.load(rubric_path)
     from .batch import grade_batch
     from .plan import build

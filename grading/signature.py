@@ -41,35 +41,82 @@ MATCH_RESIDUAL = 0.25  # relative residual below which an error "has the signatu
 TIE = 0.01  # schemes whose predictions differ by less than this (relative) are indistinguishable here
 
 
-def _particle_rhs(g: np.ndarray):
-    def f(_t: float, y: np.ndarray) -> np.ndarray:
-        return np.concatenate([y[3:], g])
-    return f
-
-
 def predictions(request: Request) -> dict[str, dict[str, np.ndarray]]:
     """scheme → {series key → dt·e₁ at the sample times}, for the models in :data:`SERIES_KEYS`."""
     p, t, dt = request.params, request.sample_times(), request.dt
     out: dict[str, dict[str, np.ndarray]] = {}
     if request.model == "particle":
-        y0 = np.array([*p["x0"], *p["v0"]], dtype=float)
-        f = _particle_rhs(np.asarray(p["g"], dtype=float))
-        for scheme in theory.SCHEMES:
-            e = theory.leading_error(f, y0, t, n_pos=3, scheme=scheme) * dt
-            out[scheme] = {"position": e[:, :3], "velocity": e[:, 3:]}
+        # constant acceleration: ȧ = 0, so the variational equation gives e₁ = (c_x·g·t, 0) in closed
+        # form (theory.leading_error agrees; the tests check it)
+        g = np.asarray(p["g"], dtype=float)
+        for scheme, (cx, _cv) in theory.SCHEMES.items():
+            out[scheme] = {"position": cx * np.outer(t, g) * dt, "velocity": np.zeros((len(t), 3))}
     elif request.model == "rigid_body_2d":
         y0 = np.array([*p["x0"], p["angle0"], *p["v0"], p["omega0"]], dtype=float)
         cuts = sorted({c for seg in p["schedule"] for c in (seg["start"], seg["end"]) if 0 < c < t[-1]})
+        rhs_by_engines: dict[frozenset, Any] = {}
 
         def f(tt: float, y: np.ndarray) -> np.ndarray:
-            return rigid2d_rhs(p, engines_on_at(p["schedule"], tt))(tt, y)
+            on = frozenset(engines_on_at(p["schedule"], tt))
+            if on not in rhs_by_engines:
+                rhs_by_engines[on] = rigid2d_rhs(p, set(on))
+            return rhs_by_engines[on](tt, y)
 
         zeros = np.zeros((len(t), 1))
-        for scheme in theory.SCHEMES:
-            e = theory.leading_error(f, y0, t, n_pos=3, breakpoints=cuts, scheme=scheme) * dt
+        for scheme, e in leading_errors(f, y0, t, n_pos=3, breakpoints=cuts).items():
+            e = e * dt
             out[scheme] = {"position": np.hstack([e[:, :2], zeros]), "velocity": np.hstack([e[:, 3:5], zeros]),
                            "angle": e[:, 2], "angular_velocity": e[:, 5]}
     return out
+
+
+def _jacobian(f, t: float, y: np.ndarray) -> np.ndarray:
+    n = len(y)
+    J = np.empty((n, n))
+    for j in range(n):
+        h = 1e-6 * max(1.0, abs(y[j]))
+        e = np.zeros(n)
+        e[j] = h
+        J[:, j] = (f(t, y + e) - f(t, y - e)) / (2 * h)
+    return J
+
+
+def leading_errors(f, y0: np.ndarray, times: np.ndarray, n_pos: int,
+                   breakpoints: list[float] | None = None) -> dict[str, np.ndarray]:
+    """e₁(t) of every scheme in :data:`comparisons.theory.SCHEMES` in one integration.
+
+    The same variational equation as :func:`comparisons.theory.leading_error` (one copy of e₁ per scheme
+    riding on one solution y and one Jacobian per evaluation); the tests check it against that function.
+    """
+    from scipy.integrate import solve_ivp
+
+    schemes = list(theory.SCHEMES)
+    n, m = len(y0), len(schemes)
+    coef = np.array([theory.SCHEMES[s] for s in schemes])
+
+    def rhs(t, z):
+        y = z[:n]
+        fy = f(t, y)
+        J = _jacobian(f, t, y)
+        ydd = J @ fy
+        out = [fy]
+        for i in range(m):
+            src = np.empty(n)
+            src[:n_pos] = coef[i, 0] * fy[n_pos:]
+            src[n_pos:] = coef[i, 1] * ydd[n_pos:]
+            out.append(J @ z[n * (i + 1): n * (i + 2)] + src)
+        return np.concatenate(out)
+
+    edges = sorted({0.0, float(times[-1]), *[b for b in (breakpoints or []) if 0 < b < times[-1]]})
+    z = np.concatenate([np.asarray(y0, float), np.zeros(n * m)])
+    res = np.empty((len(times), n * m))
+    for a, b in zip(edges[:-1], edges[1:]):
+        inside = (times >= a) & (times <= b)
+        sol = solve_ivp(rhs, (a, b), z, method="DOP853", rtol=1e-10, atol=1e-13, dense_output=True)
+        if inside.any():
+            res[inside] = sol.sol(times[inside]).T[:, n:]
+        z = sol.y[:, -1]
+    return {s: res[:, n * i: n * (i + 1)] for i, s in enumerate(schemes)}
 
 
 def error_series(traj: dict[str, Any] | None, truth: Truth, keys: tuple[str, ...]) -> dict[str, np.ndarray] | None:
