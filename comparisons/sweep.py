@@ -86,8 +86,8 @@ class LadderConfig:
     dt_max: float = 1 / 30  # s
     dt_min: float = 1e-5  # s
     max_steps: int = 200_000  # points needing more steps are skipped for cost
-    repeats: int = 3  # timed runs per point (minimum taken)
-    repeat_budget_s: float = 1.0  # stop repeating a point once its runs took this long
+    repeats: int = 5  # timed runs per point (minimum taken)
+    repeat_budget_s: float = 0.5  # stop repeating a point once its runs took this long, s
     point_budget_s: float = 8.0  # skip a point whose predicted run (2× the previous one's) is longer, s
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process

@@ -150,7 +150,7 @@ def _print_record(rec: dict[str, Any]) -> None:
 @click.option("--dt-max", type=float, default=None, help="largest step of the ladder, s (default 1/30)")
 @click.option("--dt-min", type=float, default=None, help="smallest step of the ladder, s (default 1e-5; quick 1e-4)")
 @click.option("--max-steps", type=int, default=None, help="skip ladder points needing more steps (2e5; quick 2e4)")
-@click.option("--repeats", type=int, default=None, help="timed runs per point, minimum taken (3; quick 1)")
+@click.option("--repeats", type=int, default=None, help="timed runs per point, minimum taken (5; quick 1)")
 def report_cmd(quick: bool, out_dir: str, engines: str | None, executor: str, workers: int | None,
                scenarios: str | None, dt_max: float | None, dt_min: float | None, max_steps: int | None,
                repeats: int | None) -> None:

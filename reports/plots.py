@@ -60,7 +60,7 @@ def _figure(w: float = 5.6, h: float = 4.0, rows: int = 1, ratios: Sequence[floa
             legend_rows: int = 3):
     """A figure with fixed margins (one draw, no layout engine) and room for a legend below the axes."""
     fig = Figure(figsize=(w, h))
-    bottom = (0.42 + 0.16 * legend_rows) / h  # inches for the x label and the legend, as a fraction
+    bottom = (0.52 + 0.17 * legend_rows) / h  # inches for the x label and the legend, as a fraction
     fig.subplots_adjust(left=0.13, right=0.97, top=0.95, bottom=bottom, hspace=0.08)
     axes = fig.subplots(rows, 1, sharex=True, gridspec_kw={"height_ratios": ratios} if ratios else None)
     return fig, axes
@@ -119,24 +119,32 @@ def trajectory_svg(spec: dict[str, Any], runs: dict[str, dict[str, Any]], truth:
     if not runs:
         return None
     rows = math.ceil((len(runs) + 1) / 3)
-    fig, (ax, ax_err) = _figure(5.6, 4.6 + 0.16 * rows, rows=2, ratios=[2.2, 1.3], legend_rows=rows)
-    if spec.get("path"):
-        fig.delaxes(ax_err)
+    path = bool(spec.get("path"))
+    fig = Figure(figsize=(5.6, (6.2 if path else 4.6) + 0.16 * rows))
+    fig.subplots_adjust(left=0.13, right=0.97, top=0.97, bottom=(0.52 + 0.17 * rows) / fig.get_figheight(),
+                        hspace=0.35 if path else 0.08)
+    ax, ax_err = fig.subplots(2, 1, sharex=not path, gridspec_kw={"height_ratios": [3.2, 1.3] if path else [2.2, 1.3]})
+    if path:
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
+        ax.set_aspect("equal", adjustable="datalim")
     else:
         ax.set_ylabel(label)
-        ax_err.set_xlabel("t (s)")
-        ax_err.set_ylabel("|error|")
-        _loglog(ax_err, x=False)
+    ax_err.set_xlabel("t (s)")
+    ax_err.set_ylabel("|position error| (m)" if path else "|error|")
+    _loglog(ax_err, x=False)
     drawn = False
     for eng, tr in sorted(runs.items()):
         t = _component(tr, "t", None)
-        if spec.get("path"):
+        if path:
             x, y = _component(tr, key, 0), _component(tr, key, 1)
-            if x is None:
+            if x is None or t is None:
                 continue
             ax.plot(x, y, color=cmap.get(eng), label=eng)
+            xt, yt = _component(truth or {}, key, 0), _component(truth or {}, key, 1)
+            if xt is not None and len(xt) == len(x):
+                err = [math.hypot(a - c, b - d) for a, b, c, d in zip(x, y, xt, yt)]
+                ax_err.plot(t, [e if math.isfinite(e) and e > 0 else math.nan for e in err], color=cmap.get(eng), lw=1.0)
         else:
             y = _component(tr, key, idx)
             if y is None or t is None:

@@ -131,8 +131,8 @@ def scenario_view(name: str, results: dict[str, Any], idx: dict[str, Any], cmap:
             what = "the path in the x–y plane" if spec.get("path") else f"{spec['label']} against time"
             view["plots"].append({"svg": Markup(svg), "kind": "trajectory",
                                   "caption": f"Trajectory at the scenario's dt = {fmt(dt)} s: {what}, each engine "
-                                             "against the truth (dashed)" + ("" if spec.get("path") else
-                                                                             "; below, |engine − truth|.")})
+                                             "against the truth (dashed); below, |engine − truth| against time"
+                                             " (log scale)."})
     if lads_with_points:
         metric, unit, target = lads_with_points[0]["metric"], lads_with_points[0]["unit"], lads_with_points[0]["target"]
         svg = plots.convergence_svg(lads_with_points, cmap, metric, unit)

@@ -188,12 +188,14 @@ def _hard_why(hc: dict[str, Any]) -> str:
 def findings(results: dict[str, Any], idx: dict[str, Any], engines: list[str]) -> list[dict[str, Any]]:
     """Engine quirks and failures worth reading first: notes, changed settings, failed checks, crashes."""
     out: list[dict[str, Any]] = []
-    notes: dict[tuple[str, str], list[str]] = defaultdict(list)
+    notes: dict[str, dict[str, set[str]]] = defaultdict(lambda: {"engines": set(), "scenarios": set()})
     for (scn, eng), rec in sorted(idx["default"].items()):
         for note in rec.get("notes") or []:
-            notes[(eng, note)].append(scn)
-    for (eng, note), scns in sorted(notes.items()):
-        out.append({"kind": "note", "engine": eng, "text": note, "scenarios": scns})
+            notes[note]["engines"].add(eng)
+            notes[note]["scenarios"].add(scn)
+    for note, where in sorted(notes.items(), key=lambda kv: (sorted(kv[1]["engines"]), kv[0])):
+        out.append({"kind": "note", "engine": ", ".join(sorted(where["engines"])), "text": note,
+                    "scenarios": sorted(where["scenarios"])})
     for (scn, eng), rec in sorted(idx["default"].items()):
         if rec.get("status") in ("failed", "error"):
             out.append({"kind": "crash", "engine": eng, "scenarios": [scn], "text": f"failed: {rec.get('reason')}"})

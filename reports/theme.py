@@ -37,7 +37,7 @@ pre { background: var(--panel); border: 1px solid var(--line); padding: 0.6rem 0
       white-space: pre-wrap; word-break: break-all; }
 p.note, .note { color: var(--muted); font-size: 0.88rem; }
 nav.toc { background: var(--panel); border: 1px solid var(--line); padding: 0.5rem 1rem; margin: 1rem 0; }
-nav.toc ol { margin: 0.2rem 0; padding-left: 1.3rem; columns: 2; }
+nav.toc ol { margin: 0.2rem 0; padding-left: 2rem; columns: 2; column-gap: 3rem; }
 div.summary, div.card { background: var(--panel); border: 1px solid var(--line); border-radius: 6px;
                         padding: 0.8rem 1.1rem; margin: 0.8rem 0; }
 div.summary ul, div.card ul { margin: 0.3rem 0; padding-left: 1.2rem; }
@@ -58,7 +58,8 @@ table.sortable th.desc::after { content: " \\2193"; color: var(--fg); }
 .badge.warn { color: var(--warn); background: var(--warn-bg); border-color: #f0d98a; }
 .badge.skip { color: var(--skip); background: var(--skip-bg); border-color: #d5dae1; }
 figure.plot { margin: 0.8rem 0 1.2rem; display: inline-block; vertical-align: top; max-width: 100%; }
-figure.plot svg { max-width: 100%; height: auto; display: block; }
+.plots figure.plot { flex: 1 1 440px; max-width: 560px; margin: 0.4rem 0 0.8rem; }
+figure.plot svg { width: 100%; max-width: 100%; height: auto; display: block; }
 figure.plot figcaption { color: var(--muted); font-size: 0.85rem; max-width: 560px; }
 .plots { display: flex; flex-wrap: wrap; gap: 0.8rem 1.4rem; align-items: flex-start; }
 details { margin: 0.4rem 0; }
