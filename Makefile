@@ -42,7 +42,7 @@ bench: $(STAMP)
 	$(BIN)/pbm bench
 
 clean:
-	rm -rf reports/out .pytest_cache
+	rm -rf reports/out .pytest_cache grading-out examples/cpp/*/bin
 
 distclean: clean
 	rm -rf $(VENV) *.egg-info
