@@ -280,13 +280,14 @@ class MujocoEngine(Implementation):
         cfg = {
             "option.timestep": Setting(dt, DEFAULT_TIMESTEP_S, "the request's dt, s"),
             "option.integrator": Setting(self.integrator, "Euler",
-                                         "the variant" if self.variant else "MuJoCo's default (semi-implicit Euler)"),
+                                         "the variant" if self.variant else "default: semi-implicit Euler"),
             "option.gravity": Setting(gravity, DEFAULT_GRAVITY, gravity_why),
-            "flag.autoreset": Setting("disable", "enable", "a diverging run keeps its non-finite numbers (and"
-                                                           " says so) instead of restarting from the initial state"),
+            "flag.autoreset": Setting("disable", "enable",
+                                      "a diverging run keeps its non-finite numbers (and says so) instead of"
+                                      " restarting from the initial state"),
         }
         if not contact:
-            cfg["flag.contact"] = Setting("disable", "enable", "nothing touches: no collision detection at all")
+            cfg["flag.contact"] = Setting("disable", "enable", "nothing touches: no collision detection")
         return cfg
 
     def _compile(self, xml: str) -> tuple[mujoco.MjModel, mujoco.MjData]:
@@ -331,7 +332,8 @@ class MujocoEngine(Implementation):
         vel = rows_y_up(np.asarray(vs)[:, 0:3]).tolist()
         traj = {"t": request.sample_times().tolist(), "position": pos, "velocity": vel}
         values = {"final_position": pos[-1], "final_velocity": vel[-1]}
-        return self.result(request, values, trajectory=traj, config=self._common_config(request.dt, gravity, gwhy),
+        return self.result(request, values, trajectory=traj,
+                           config=self._common_config(request.dt, gravity, gwhy),
                            notes=[self._integrator_note()], wall_s=wall, steps=request.steps)
 
     def run_particle_system(self, request: Request) -> Result:
@@ -359,11 +361,11 @@ class MujocoEngine(Implementation):
         values = {"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
                   "final_positions": x.tolist()}
         cfg = self._common_config(request.dt, gravity, gwhy)
-        cfg["size.memory"] = Setting(f"{arena_mb}M", "MuJoCo's estimate",
-                                     "the default arena grows with the square of the degrees of freedom (1.8 GB"
-                                     " reserved for 1000 free bodies, allocation failure at 10 000); a free body"
-                                     " needs ~100 bytes with Euler and RK4 and 1.7 KiB with the implicit"
-                                     " integrators (their velocity derivatives), so 4 KiB each")
+        cfg["size.memory"] = Setting(
+            f"{arena_mb}M", "MuJoCo's estimate",
+            "the default arena grows with the square of the degrees of freedom (1.8 GB reserved for 1000"
+            " free bodies, allocation failure at 10 000); a free body needs ~100 bytes with Euler and RK4"
+            " and 1.7 KiB with the implicit integrators (their velocity derivatives), so 4 KiB each")
         return self.result(request, values, config=cfg, notes=[self._integrator_note()], wall_s=timer.wall_s,
                            steps=request.steps)
 
@@ -372,8 +374,8 @@ class MujocoEngine(Implementation):
             "Euler": "MuJoCo's Euler is semi-implicit (velocity first, then positions with the new velocity):"
                      " the slides' scheme, ½|g|·t·dt below the parabola in free fall",
             "RK4": "RK4 is fourth order and exact to rounding on constant acceleration",
-            "implicit": "implicit Euler in velocity (M − dt·∂f/∂v); with no velocity-dependent force it is the"
-                        " semi-implicit Euler step",
+            "implicit": "implicit Euler in velocity (M − dt·∂f/∂v); with no velocity-dependent force it is"
+                        " the semi-implicit Euler step",
             "implicitfast": "implicitfast: implicit in velocity without Coriolis derivatives; with no"
                             " velocity-dependent force it is the semi-implicit Euler step",
         }[self.integrator]
@@ -389,7 +391,8 @@ class MujocoEngine(Implementation):
         xml = (f'<mujoco model="pbm-bouncing_ball">{self._option(dt, gravity, "")}'
                f"<default><geom {contact}/></default><worldbody>"
                '<geom name="ground" type="plane" size="0 0 1"/>'
-               f'<body name="ball"><freejoint/><geom name="ball" type="sphere" size="{num(r)}" mass="1"/></body>'
+               f'<body name="ball"><freejoint/><geom name="ball" type="sphere" size="{num(r)}" mass="1"/>'
+               "</body>"
                "</worldbody></mujoco>")
         model, data = self._compile(xml)
         x0 = y_up_to_z_up(p["x0"])
@@ -411,7 +414,8 @@ class MujocoEngine(Implementation):
         pos = rows_y_up(np.asarray(qs)[:, 0:3] - [0.0, 0.0, r]).tolist()
         vel = rows_y_up(np.asarray(vs)[:, 0:3]).tolist()
         n_apex = int(p["n_apex"])
-        values = {"apex_heights": tracker.apex_heights[:n_apex], "impact_times": tracker.impact_times[:n_apex],
+        values = {"apex_heights": tracker.apex_heights[:n_apex],
+                  "impact_times": tracker.impact_times[:n_apex],
                   "final_position": pos[-1], "final_velocity": vel[-1]}
         t_c = contact_duration(zeta, omega)
         cfg = self._common_config(dt, gravity, gwhy, contact=True)
@@ -421,11 +425,12 @@ class MujocoEngine(Implementation):
                                    "impedance d = 0.99 at every depth: the contact is the oscillator above,"
                                    " as stiff as the brief suggests"),
             "geom.condim": Setting(1, 3, "frictionless normal contact: the slides' bounce changes v_y only"),
-            "body.mass": Setting(1.0, None, "the ball's mass (the scenario has none; the motion does not depend on it)"),
+            "body.mass": Setting(1.0, None, "the ball's mass (the scenario has none; the motion does not"
+                                            " depend on it)"),
         })
-        notes = [f"each contact lasts t* = {t_c:.6g} s ({t_c / dt:.1f} steps; a soft contact): every later bounce"
-                 f" is that much later than the rigid-contact truth, and impact_times (the steps where v_y"
-                 f" turns positive, mid-contact) carry the delay",
+        notes = [f"each contact lasts t* = {t_c:.6g} s ({t_c / dt:.1f} steps; a soft contact): every later"
+                 f" bounce is that much later than the rigid-contact truth, and impact_times (the steps where"
+                 f" v_y turns positive, mid-contact) carry the delay",
                  "heights are of the lowest point, z − radius, mapped back to y up"]
         return self.result(request, values, trajectory={"t": request.sample_times().tolist(), "position": pos,
                                                         "velocity": vel},
@@ -439,7 +444,8 @@ class MujocoEngine(Implementation):
         p = request.params
         dt, m, inertia, kd = request.dt, float(p["mass"]), float(p["inertia"]), float(p["kd"])
         flags = NO_CONTACT + (' eulerdamp="disable"' if self.integrator == "Euler" else "")
-        sites = "".join(f'<site name="{name}" pos="{num(r[0])} {num(r[1])} 0"/>' for name, r, _ in SLIDES_ENGINES)
+        sites = "".join(f'<site name="{name}" pos="{num(r[0])} {num(r[1])} 0"/>'
+                        for name, r, _ in SLIDES_ENGINES)
         motors = "".join(f'<motor name="{name}" site="{name}" gear="{num(f[0])} {num(f[1])} 0 0 0 0"/>'
                          for name, _, f in SLIDES_ENGINES)
         damping = f'damping="{num(kd)}"'
@@ -485,25 +491,29 @@ class MujocoEngine(Implementation):
                 "angle": [float(q[2]) for q in qs], "angular_velocity": [float(v[2]) for v in vs]}
         values = {"final_position": traj["position"][-1], "final_velocity": traj["velocity"][-1],
                   "final_angle": traj["angle"][-1], "final_angular_velocity": traj["angular_velocity"][-1]}
-        cfg = self._common_config(dt, [0.0, 0.0, 0.0], "the hovercraft moves in the horizontal plane: no gravity")
+        cfg = self._common_config(dt, [0.0, 0.0, 0.0], "the hovercraft moves in a horizontal plane")
         cfg.update({
-            "joint.damping": Setting(kd, 0.0, "the slides' drag −k·v and −k·ω as damping on the slides and the"
-                                              " hinge (computed at every RK4 stage)"),
+            "joint.damping": Setting(kd, 0.0, "the slides' drag −k·v and −k·ω as damping on the slides and"
+                                              " the hinge (computed at every RK4 stage)"),
             "joints": Setting("slide x, slide y, hinge z", "none",
-                              "the slides' planar state (x, y, Ω) as generalized coordinates, angle unbounded"),
-            "actuators": Setting("a motor per engine on a site at r, gear (f, 0, 0, 0) in the body frame", "none",
+                              "the slides' planar state (x, y, Ω) as generalized coordinates, angle"
+                              " unbounded"),
+            "actuators": Setting("a motor per engine on a site at r, gear (f, 0, 0, 0) in the body frame",
+                                 "none",
                                  "engine force R(Ω)f applied at the engine's world point, τ = (r × f)_z"),
         })
         if self.integrator == "Euler":
-            cfg["flag.eulerdamp"] = Setting("disable", "enable", "explicit drag, as on the slides (MuJoCo's Euler"
-                                                                 " would integrate joint damping implicitly)")
+            cfg["flag.eulerdamp"] = Setting("disable", "enable", "explicit drag, as on the slides (MuJoCo's"
+                                                                 " Euler would integrate joint damping"
+                                                                 " implicitly)")
         if p["applied_torque"]:
             cfg["qfrc_applied"] = Setting([0.0, 0.0, float(p["applied_torque"])], [0.0, 0.0, 0.0],
                                           "the scenario's constant torque on the hinge")
         notes = []
         if self.integrator in ("implicit", "implicitfast"):
-            notes.append(f"{self.integrator} integrates joint damping implicitly: v ← (m v + dt F)/(m + dt k),"
-                         " a backward-Euler drag, not the slides' explicit v ← v + dt (F − k v)/m")
+            notes.append(f"{self.integrator} integrates joint damping implicitly:"
+                         " v ← (m v + dt F)/(m + dt k), a backward-Euler drag, not the slides' explicit"
+                         " v ← v + dt (F − k v)/m")
         return self.result(request, values, trajectory=traj, config=cfg, notes=notes, wall_s=timer.wall_s,
                            steps=request.steps)
 
@@ -521,7 +531,8 @@ class MujocoEngine(Implementation):
         quats = [q[3:7] * (1.0 if q[3] >= 0 else -1.0) for q in qs]  # w ≥ 0, as the reference reports
         traj = {"t": request.sample_times().tolist(), "omega_body": [v[3:6].tolist() for v in vs],
                 "quaternion": [q.tolist() for q in quats]}
-        values = {"final_angular_velocity": traj["omega_body"][-1], "final_quaternion": traj["quaternion"][-1]}
+        values = {"final_angular_velocity": traj["omega_body"][-1],
+                  "final_quaternion": traj["quaternion"][-1]}
         cfg = self._common_config(request.dt, [0.0, 0.0, 0.0], "torque-free rotation: no gravity")
         return self.result(request, values, trajectory=traj, config=cfg,
                            notes=["ω is the free joint's qvel[3:6], in the body frame; the quaternion is"
@@ -559,10 +570,11 @@ class MujocoEngine(Implementation):
         tensor = rot @ np.diag(principal) @ rot.T  # the inertia tensor in the body (scenario) axes
         aligned = bool(np.allclose(np.abs(rot), np.eye(3), rtol=0, atol=1e-12))
         notes = [f"MuJoCo stores principal moments body_inertia = {principal.tolist()} and their frame"
-                 f" body_iquat = {iquat.tolist()}; reported is the diagonal of R·diag(I)·Rᵀ in the scenario's axes"
-                 + ("" if aligned else " (MuJoCo's principal axes are a rotation of the scenario's: mapped back)")]
+                 f" body_iquat = {iquat.tolist()}; reported is the diagonal of R·diag(I)·Rᵀ in the scenario's"
+                 " axes" + ("" if aligned else " (MuJoCo's principal axes are a rotation of the scenario's:"
+                                               " mapped back)")]
         cfg = {"geom": Setting(f"{geom} size {size}", None, "the shape, MuJoCo's sizes being half-lengths"),
-               "geom.mass": Setting(float(p["mass"]), None, "the scenario's mass; MuJoCo spreads it uniformly")}
+               "geom.mass": Setting(float(p["mass"]), None, "the scenario's mass, spread uniformly")}
         if extra:
             cfg["geom.shellinertia"] = Setting(True, False, "a hollow sphere: mass on the surface")
         return self.result(request, {"inertia_diagonal": np.diag(tensor).tolist()}, config=cfg, notes=notes)

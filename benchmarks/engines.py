@@ -116,8 +116,8 @@ def bare_pybullet_particle(req: Request) -> float:
         p = req.params
         pb.setTimeStep(req.dt, physicsClientId=cid)
         pb.setGravity(*_y_to_z(p["g"]), physicsClientId=cid)
-        body = pb.createMultiBody(baseMass=p["mass"], baseCollisionShapeIndex=-1, basePosition=_y_to_z(p["x0"]),
-                                  physicsClientId=cid)
+        body = pb.createMultiBody(baseMass=p["mass"], baseCollisionShapeIndex=-1,
+                                  basePosition=_y_to_z(p["x0"]), physicsClientId=cid)
         pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
         pb.resetBaseVelocity(body, linearVelocity=_y_to_z(p["v0"]), physicsClientId=cid)
         step, get_x, get_v = pb.stepSimulation, pb.getBasePositionAndOrientation, pb.getBaseVelocity
@@ -140,8 +140,8 @@ def bare_pybullet_particle_system(req: Request, warm_steps: int = 0, time_readou
         pb.setTimeStep(req.dt, physicsClientId=cid)
         pb.setGravity(*_y_to_z(p["g"]), physicsClientId=cid)
         v0 = p["initial_velocities"]
-        ids = pb.createMultiBody(baseMass=1.0, baseCollisionShapeIndex=-1, batchPositions=[_y_to_z(p["x0"])] * len(v0),
-                                 physicsClientId=cid)
+        ids = pb.createMultiBody(baseMass=1.0, baseCollisionShapeIndex=-1,
+                                 batchPositions=[_y_to_z(p["x0"])] * len(v0), physicsClientId=cid)
         ids = [ids] if isinstance(ids, int) else list(ids)
         for body, v in zip(ids, v0):
             pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
@@ -164,11 +164,12 @@ def _mujoco_free_bodies(n: int, mass: float, g: list[float], dt: float):
     import mujoco
 
     i = repr(mass * 1e-2)
-    bodies = "".join(f'<body><freejoint/><inertial pos="0 0 0" mass="{mass!r}" diaginertia="{i} {i} {i}"/></body>'
-                     for _ in range(n))
-    xml = (f'<mujoco><size memory="{max(1, math.ceil(n * 4096 / 2**20))}M"/><option timestep="{dt!r}" integrator="Euler"'
-           f' gravity="{" ".join(repr(c) for c in g)}"><flag autoreset="disable" contact="disable"/></option>'
-           f"<worldbody>{bodies}</worldbody></mujoco>")
+    body = f'<body><freejoint/><inertial pos="0 0 0" mass="{mass!r}" diaginertia="{i} {i} {i}"/></body>'
+    gravity = " ".join(repr(c) for c in g)
+    xml = (f'<mujoco><size memory="{max(1, math.ceil(n * 4096 / 2**20))}M"/>'
+           f'<option timestep="{dt!r}" integrator="Euler" gravity="{gravity}">'
+           '<flag autoreset="disable" contact="disable"/></option>'
+           f"<worldbody>{body * n}</worldbody></mujoco>")
     model = mujoco.MjModel.from_xml_string(xml)
     return mujoco, model, mujoco.MjData(model)
 
@@ -246,7 +247,8 @@ def machine_line() -> str:
         pass
     usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     load = " ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
-    return f"{cpu}; {os.cpu_count()} cores ({usable} usable); load average {load}; Python {platform.python_version()}"
+    return (f"{cpu}; {os.cpu_count()} cores ({usable} usable); load average {load};"
+            f" Python {platform.python_version()}")
 
 
 def versions() -> list[str]:
@@ -284,7 +286,8 @@ def overhead_rows(quick: bool, repeats: int) -> dict[str, float]:
         ("free_fall", None, 1.0 if quick else 10.0),
         ("particle_explosion", {"n": 1000}, 0.1 if quick else 1.0),
     ]
-    print(f"{'engine':9} {'scene':22} {'bodies':>6} {'steps':>6} │ {'adapter steps/s':>15} {'bare steps/s':>12}"
+    print(f"{'engine':9} {'scene':22} {'bodies':>6} {'steps':>6} │ {'adapter steps/s':>15}"
+          f" {'bare steps/s':>12}"
           f" {'overhead':>9} │ {'end-to-end overhead':>19}")
     rates: dict[str, float] = {}
     for engine in ENGINES:
@@ -303,7 +306,8 @@ def overhead_rows(quick: bool, repeats: int) -> dict[str, float]:
             if req.model == "particle_system":
                 rates[engine] = n * req.steps / b_region
             if isinstance(impl, str):
-                print(f"{head} {'not available: ' + impl}  (bare loop: {_fmt_rate(req.steps / b_region)} steps/s)")
+                bare_rate = _fmt_rate(req.steps / b_region)
+                print(f"{head} {'not available: ' + impl}  (bare loop: {bare_rate} steps/s)")
                 continue
             print(f"{head} {_fmt_rate(req.steps / a_region):>15} {_fmt_rate(req.steps / b_region):>12}"
                   f" {a_region / b_region - 1:>+9.1%} │ {a_total / b_total - 1:>+19.1%}")
@@ -326,7 +330,8 @@ def throughput(quick: bool, repeats: int, rates: dict[str, float]) -> None:
           + ", ".join(f"{e} {_fmt_rate(r)}" for e, r in rates.items()))
     fastest = max(rates, key=rates.get)
     if fastest == "mujoco":
-        print("  (MuJoCo's XML compile grows superlinearly with n — 31 s for 10 000 bodies — so it is not run at 1e5)")
+        print("  (MuJoCo's XML compile grows superlinearly with n — 31 s for 10 000 bodies — so it is not"
+              " run at 1e5)")
     ref, bare = registry.get("reference"), BARE[(fastest, "particle_system")]
     (r_region, _), (cold, _), (warm, _) = side_by_side([
         lambda: ref.run(req).wall_s,
@@ -335,7 +340,8 @@ def throughput(quick: bool, repeats: int, rates: dict[str, float]) -> None:
     ], max(2, repeats // 2))
     ref_rate, e_rate = n * req.steps / r_region, n * req.steps / warm
     print(f"  {'reference (numpy ParticleSystem.step_many)':44} {_fmt_rate(ref_rate):>8}")
-    print(f"  {fastest + ' (bare, the fastest at 1000 bodies)':44} {_fmt_rate(e_rate):>8}   after {WARM_STEPS} untimed"
+    print(f"  {fastest + ' (bare, the fastest at 1000 bodies)':44} {_fmt_rate(e_rate):>8}"
+          f"   after {WARM_STEPS} untimed"
           f" steps; {_fmt_rate(n * req.steps / cold)} from a fresh scene (its first step included)")
     print(f"  reference / {fastest} = {ref_rate / e_rate:.2f}×  (goal ≥ 2× pymunk)")
 
@@ -344,6 +350,7 @@ def bench(quick: bool) -> None:
     repeats = 3 if quick else 7
     print(f"machine: {machine_line()}")
     print("versions: " + "; ".join(versions()))
-    print(f"command: pbm bench --only engines{' --quick' if quick else ''}  (warm-up, then min of {repeats})\n")
+    flag = " --quick" if quick else ""
+    print(f"command: pbm bench --only engines{flag}  (warm-up, then min of {repeats}, interleaved)\n")
     rates = overhead_rows(quick, repeats)
     throughput(quick, repeats, rates)

@@ -88,7 +88,8 @@ def test_mujoco_euler_and_pybullet_agree_beyond_free_fall(scenario, keys):
     mj, pb = _record(scenario, "mujoco"), _record(scenario, "pybullet")
     bound = _roundoff(mj, keys)
     for key in keys:
-        assert np.abs(np.asarray(mj["trajectory"][key]) - np.asarray(pb["trajectory"][key])).max() <= bound, key
+        diff = np.asarray(mj["trajectory"][key]) - np.asarray(pb["trajectory"][key])
+        assert np.abs(diff).max() <= bound, key
 
 
 def test_explosion_agrees_particle_by_particle():

@@ -124,7 +124,8 @@ def test_first_order_free_fall_is_half_g_t_dt_below_the_parabola(engine, scenari
     assert np.all(np.abs(err - 0.5 * g * T * dt) <= theory.roundoff(req.steps, scale))
     assert err[1] < 0  # below the parabola
     v_exact = np.asarray(p["v0"]) + g * T
-    assert np.all(np.abs(np.asarray(res.values["final_velocity"]) - v_exact) <= theory.roundoff(req.steps, scale))
+    v_err = np.asarray(res.values["final_velocity"]) - v_exact
+    assert np.all(np.abs(v_err) <= theory.roundoff(req.steps, scale))
 
 
 def test_rk4_is_exact_on_constant_acceleration():
@@ -132,7 +133,8 @@ def test_rk4_is_exact_on_constant_acceleration():
     rounding, ≤ 4ε·steps·scale (comparisons.theory.roundoff)."""
     for scenario in ("free_fall", "projectile"):
         rec = run_case(scenario, "mujoco:rk4")
-        scale = float(np.abs(rec["truth"]["final_position"]).max() + np.abs(rec["truth"]["final_velocity"]).max())
+        truth = rec["truth"]
+        scale = float(np.abs(truth["final_position"]).max() + np.abs(truth["final_velocity"]).max())
         assert rec["metrics"]["position_error_max"] <= theory.roundoff(rec["steps"], scale)
         assert rec["metrics"]["velocity_error_max"] <= theory.roundoff(rec["steps"], scale)
 
@@ -191,7 +193,8 @@ def test_first_order_convergence_on_the_turn(engine):
     2(1 − ρ)/(1 + ρ) … 2(1 + ρ)/(1 − ρ) with ρ taken at the larger dt."""
     errs = {}
     for dt in (2e-3, 1e-3, 5e-4):
-        errs[dt] = run_case("hovercraft_turn", engine, dt=dt, trajectories=False)["metrics"]["position_error_final"]
+        rec = run_case("hovercraft_turn", engine, dt=dt, trajectories=False)
+        errs[dt] = rec["metrics"]["position_error_final"]
     for coarse, fine in ((2e-3, 1e-3), (1e-3, 5e-4)):
         rho = 25 * coarse * HOVERCRAFT_J
         ratio = errs[coarse] / errs[fine]
@@ -263,9 +266,9 @@ def torque_free_theory():
         inertia = np.asarray(req.params["inertia_diagonal"])
         w0 = np.asarray(req.params["omega0"], dtype=float)
 
-        def f(_t, w, I=inertia):
-            return np.array([(I[1] - I[2]) * w[1] * w[2] / I[0], (I[2] - I[0]) * w[2] * w[0] / I[1],
-                             (I[0] - I[1]) * w[0] * w[1] / I[2]])
+        def f(_t, w, m=inertia):  # Euler's equations, principal moments m
+            return np.array([(m[1] - m[2]) * w[1] * w[2] / m[0], (m[2] - m[0]) * w[2] * w[0] / m[1],
+                             (m[0] - m[1]) * w[0] * w[1] / m[2]])
 
         t = np.array([0.0, TORQUE_FREE_T])
         e1 = theory.leading_error(f, w0, t, n_pos=0, velocity_only=True)
@@ -282,7 +285,8 @@ def _energy_drift(inertia: np.ndarray, res) -> float:
 
 
 @pytest.mark.parametrize("scenario", ["torque_free_stable", "torque_free_tumbling"])
-@pytest.mark.parametrize("engine, sign", [("mujoco", +1), ("mujoco:implicit", -1), ("mujoco:implicitfast", -1)])
+@pytest.mark.parametrize("engine, sign", [("mujoco", +1), ("mujoco:implicit", -1),
+                                          ("mujoco:implicitfast", -1)])
 def test_first_order_energy_drift_is_predicted_and_halves_with_dt(torque_free_theory, scenario, engine, sign):
     """Euler (explicit on ω) gains energy, the implicit variants lose it, each by dt·D within the
     ×1.25 remainder allowance of comparisons.theory, at dt = 1e-3 and 5e-4 (so the drift halves)."""
@@ -291,7 +295,8 @@ def test_first_order_energy_drift_is_predicted_and_halves_with_dt(torque_free_th
         _, res = _run(scenario, engine, dt=dt, duration=TORQUE_FREE_T)
         drift = _energy_drift(inertia, res)
         predicted = sign * D * dt
-        assert abs(drift - predicted) <= (theory.REMAINDER_ALLOWANCE - 1) * abs(predicted), (dt, drift, predicted)
+        allowed = (theory.REMAINDER_ALLOWANCE - 1) * abs(predicted)
+        assert abs(drift - predicted) <= allowed, (dt, drift, predicted)
 
 
 @pytest.mark.parametrize("scenario", ["torque_free_stable", "torque_free_tumbling"])
@@ -462,8 +467,9 @@ def test_impacts_are_late_by_the_contact_durations(dt):
         assert abs(t_got - (t_true + (n - 1) * t_star + t_rev)) <= 3 * n * dt + flights, n
 
 
-@pytest.mark.xfail(strict=True, reason="finding: MuJoCo's soft contact lasts t* = 30.7 ms per bounce at dt = 1e-3"
-                                       " (ω = 100 rad/s), so impacts run late: impact_time_error_max = 0.138 s"
+@pytest.mark.xfail(strict=True, reason="finding: MuJoCo's soft contact lasts t* = 30.7 ms per bounce at"
+                                       " dt = 1e-3 (ω = 100 rad/s), so impacts run late:"
+                                       " impact_time_error_max = 0.138 s"
                                        " against the rigid-contact bound 2n·dt = 0.010 s")
 def test_impact_times_meet_the_rigid_contact_bound():
     rec = run_case("bouncing_ball", "mujoco", trajectories=False)

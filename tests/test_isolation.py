@@ -41,7 +41,8 @@ def batch():
     """Run the whole batch once, two cells at a time (pbm.executor's process pool), each cell in its own
     child; plus one bad input.  Returns key → record, or the exception a task raised."""
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("PYTHONPATH", os.pathsep.join([str(FIXTURE_ENGINES), *filter(None, [os.environ.get("PYTHONPATH")])]))
+        path = [str(FIXTURE_ENGINES), *filter(None, [os.environ.get("PYTHONPATH")])]
+        mp.setenv("PYTHONPATH", os.pathsep.join(path))
         tasks = [(key, run_isolated, ("free_fall", engine, None, None, None, timeout))
                  for key, (engine, timeout) in BATCH.items()]
         tasks.append(("bad_input", run_isolated, ("no_such_scenario", "reference")))
