@@ -31,8 +31,9 @@ def run_isolated(scenario: str, engine: str, dt: float | None = None, overrides:
     if proc.returncode < 0:
         name = signal.Signals(-proc.returncode).name
         return {**base, "reason": f"engine process killed by {name} (crash)"}
-    if proc.returncode == 2 and proc.stderr.strip():
-        raise PbmError(proc.stderr.strip().splitlines()[-1].removeprefix("pbm: error: "))
+    last = (proc.stderr.strip().splitlines() or [""])[-1]
+    if proc.returncode == 2 and last.startswith("pbm: error: "):  # bad input, reported by _child
+        raise PbmError(last.removeprefix("pbm: error: "))
     if proc.returncode != 0:
         tail = (proc.stderr.strip().splitlines() or ["no message"])[-1]
         return {**base, "reason": f"engine process exited with status {proc.returncode}: {tail}"}
