@@ -32,6 +32,7 @@ BATCH = {
     "hang": ("test_hang", HANG_LIMIT_S),
     "nonfinite": ("test_nonfinite", 120.0),
     "exit": ("test_exit", 120.0),
+    "exit2": ("test_exit2", 120.0),
     "good_last": ("reference", 120.0),
 }
 
@@ -67,7 +68,8 @@ def test_good_cells_complete_around_the_failures(batch, key):
     ("raise", "RuntimeError: the engine's own failure"),
     ("hang", f"timed out after {HANG_LIMIT_S:g} s"),
     ("nonfinite", "non-finite values in the result"),
-    ("exit", "engine process exited with status 3"),
+    ("exit", "engine process exited with status 3: engine: giving up"),
+    ("exit2", "engine process exited with status 2: engine: giving up"),  # not mistaken for bad input
 ])
 def test_misbehaving_engine_gives_a_failed_cell_with_the_reason(batch, key, reason):
     rec = batch[key]
