@@ -187,7 +187,13 @@ def _tunnelling(hc, request, rec, traj):
 def _flip_times(hc, request, rec, traj):
     frac = float(hc.get("flip_fraction", 0.05))
     got = list(rec.get("values", {}).get("flip_times", []))
-    want = list(rec.get("truth", {}).get("flip_times", []))
+    if "truth" in rec:
+        want = list(rec["truth"].get("flip_times", []))
+    else:  # a probe without the truth: the exact flips from the Jacobi-elliptic solution (cheap)
+        from . import elliptic
+
+        want = elliptic.solve(request.params["inertia_diagonal"], request.params["omega0"]).flip_times(
+            request.duration).tolist()
     m = {"flips": float(len(got)), "flips_exact": float(len(want))}
     out = [criterion("flip_count", float(len(got)), float(len(want)), len(got) == len(want),
                      "as many middle-axis sign changes as the exact motion")]
@@ -356,7 +362,7 @@ def run_hard_case(scenario: str, engine: Any, bisect: dict[str, Any] | None, iso
             for d, s in nominal.items():  # the run at the case's own dt counts as a probe
                 if math.isclose(d, dt, rel_tol=1e-9):
                     return s
-            r = _slim(runner.run({**job, "dt": dt}, timeout_s))
+            r = _slim(runner.run({**job, "dt": dt, "survival_only": True}, timeout_s))
             out["runs"].append({**r, "probe": True})
             return r["survived"]
 

@@ -136,7 +136,8 @@ def _impl(engine: Any):
 
 
 def cached_truth(truth_name: str, request: Any, cache_dir: str | None):
-    """The truth for ``request``, computed once per machine when ``cache_dir`` is given (atomic pickles)."""
+    """The truth for ``request``, computed once per machine when ``cache_dir`` is given (atomic pickles;
+    a lock file per truth makes concurrent workers wait for the one computing it instead of repeating it)."""
     from comparisons.truths import compute
 
     if not cache_dir:
@@ -149,12 +150,28 @@ def cached_truth(truth_name: str, request: Any, cache_dir: str | None):
             return pickle.load(fh)
     except (OSError, pickle.UnpicklingError, EOFError):
         pass
-    tr = compute(truth_name, request)
     Path(cache_dir).mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=cache_dir, suffix=".tmp")
-    with os.fdopen(fd, "wb") as fh:
-        pickle.dump(tr, fh)
-    os.replace(tmp, path)
+    lock = path.with_suffix(".lock")
+    try:  # one process computes each truth; the others wait for its file (up to 60 s, then compute)
+        os.close(os.open(lock, os.O_CREAT | os.O_EXCL))
+    except FileExistsError:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            time.sleep(0.02)
+            try:
+                with open(path, "rb") as fh:
+                    return pickle.load(fh)
+            except (OSError, pickle.UnpicklingError, EOFError):
+                if not lock.exists():
+                    break  # the other process failed: compute it here
+    try:
+        tr = compute(truth_name, request)
+        fd, tmp = tempfile.mkstemp(dir=cache_dir, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            pickle.dump(tr, fh)
+        os.replace(tmp, path)
+    finally:
+        lock.unlink(missing_ok=True)
     return tr
 
 
@@ -179,6 +196,7 @@ def measure_point(job: dict[str, Any]) -> dict[str, Any]:
     ``job``: scenario, engine, dt, overrides, duration, repeats, repeat_budget_s, warmup (bool),
     keep_trajectory (bool: keep a downsampled trajectory and the truth's series, for plots),
     assess (bool: judge the hard case from the full trajectory, see comparisons.stability),
+    survival_only (bool: judge the hard case without the truth or the metrics: bisection probes),
     truth_cache (dir or None).  Bad input raises PbmError; an engine failure is a record.
     The record gains ``cost`` (s per simulated s), ``timing_runs`` (stepping wall s of each run)
     and ``phases`` (engine_s, truth_s, eval_s: where this process's time went).
@@ -218,6 +236,12 @@ def measure_point(job: dict[str, Any]) -> dict[str, Any]:
     except Exception as exc:  # noqa: BLE001 - the engine's failure is a finding
         rec.update(status="failed", reason=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(limit=4))
         return rec
+    if job.get("survival_only"):  # a bisection probe: judged on the engine's own trajectory, no truth
+        t0 = time.perf_counter()
+        rec = _survival_record(rec, sc, request, result)
+        phases["eval_s"] = time.perf_counter() - t0
+        rec["timing_runs"], rec["phases"] = [float(result.wall_s)], phases
+        return rec
     t0 = time.perf_counter()
     try:
         truth = cached_truth(sc.truth, request, job.get("truth_cache"))
@@ -250,6 +274,27 @@ def measure_point(job: dict[str, Any]) -> dict[str, Any]:
         rec["cost"] = min(walls) / request.duration if min(walls) > 0 else math.nan
     rec["timing_runs"] = walls
     rec["phases"] = phases
+    return rec
+
+
+def _survival_record(rec: dict[str, Any], sc: Any, request: Any, result: Any) -> dict[str, Any]:
+    """A record with the engine's values (plus those derived from its own trajectory) and the hard-case
+    verdict, without the truth: what a bisection probe needs, at a fraction of the cost."""
+    from comparisons import stability
+    from comparisons.evaluate import derived_values
+    from pbm.protocol import to_jsonable
+    from pbm.runner import _finite
+
+    res = result.to_json()
+    rec.update(engine=result.engine, engine_version=result.engine_version, config=res["config"],
+               notes=res["notes"], timing=res["timing"], survival_only=True)
+    values = {**result.values, **(derived_values(request, result) if _finite(result.values) else {})}
+    rec["values"] = to_jsonable(values)
+    if not _finite(result.values):
+        rec.update(status="failed", reason="non-finite values in the result")
+    else:
+        rec["status"] = "ok"
+    rec["hard"] = stability.assess(sc, request, result, rec)
     return rec
 
 
