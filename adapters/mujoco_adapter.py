@@ -13,8 +13,9 @@ Integrators (``<option integrator=…>``; measured in ``tests/test_engine_mujoco
   constant acceleration, whose solution is a polynomial of degree 2.
 - ``implicit``: v ← v + (M − dt·D)⁻¹ f dt with D = ∂f/∂v including joint damping and the
   Coriolis/centrifugal derivatives; first order.  ``implicitfast``: the same without the
-  Coriolis/centrifugal part of D.  Both treat joint damping implicitly, v_new = (m v + dt F)/(m + dt k),
-  a backward-Euler drag instead of the slides' explicit one.
+  Coriolis/centrifugal part of D (on every scene here, the free body included, the two agree to 3e-15).
+  Both treat joint damping implicitly, v_new = (m v + dt F)/(m + dt k), a backward-Euler drag instead of
+  the slides' explicit one.
 
 Frames: MuJoCo's world is z up, the scenarios' y up.  Where gravity or the ground defines "up"
 (particle, particle_system, bouncing_ball) vectors go through the proper rotation (x, y, z) ↦
@@ -54,9 +55,14 @@ MuJoCo's floor 2·dt whenever 2ζ√(C dt) ≤ 1 (any e ≥ 0.07 at dt ≤ 1e-2)
 to make τ = 2·dt itself and says so.  e = 1 (ζ = 0) uses the direct form ``solref = (−ω², 0)``; e = 0
 would need infinite damping and is refused.
 
+Divergence: ``autoreset`` is disabled, so a run whose state blows up keeps its real (huge or
+non-finite) numbers instead of being restarted silently from the initial state, and MuJoCo's warnings
+become notes of the result instead of lines on stdout and in ``MUJOCO_LOG.TXT``.
+
 Timing: only the ``mj_step`` calls and the state read-out at the sample steps are timed, after a
-20-step warm-up on a throwaway ``MjData``; between samples MuJoCo steps ``nstep`` times in C, so the
-adapter adds one Python call per sample, not per step.
+20-step warm-up on the run's own ``MjData``, which ``mj_resetData`` and the initial state then put back;
+between samples MuJoCo steps ``nstep`` times in C, so the adapter adds one Python call per sample, not
+per step.
 """
 
 from __future__ import annotations
