@@ -62,9 +62,9 @@ def _write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def grade_task(path: str, sub_id: str, plan: Plan) -> dict[str, Any]:
+def grade_task(path: str, sub_id: str, plan: Plan, build_cache: str | None = None) -> dict[str, Any]:
     """Worker entry point (top level, picklable)."""
-    return grade_submission(path, sub_id, plan, html=True)
+    return grade_submission(path, sub_id, plan, html=True, build_cache=build_cache)
 
 
 @dataclass
@@ -118,9 +118,13 @@ def _load_done(out: Path, sub_id: str, fp: str) -> dict[str, Any] | None:
 
 
 def grade_batch(paths: list[str], plan: Plan, out_dir: str | Path, executor: str = "process",
-                workers: int | None = None, regrade: bool = False,
+                workers: int | None = None, regrade: bool = False, build_cache: bool = True,
                 on_done: Callable[[dict[str, Any], bool], None] | None = None) -> BatchSummary:
-    """Grade ``paths`` (validated first: a missing path is a PbmError before anything runs)."""
+    """Grade ``paths`` (validated first: a missing path is a PbmError before anything runs).
+
+    With ``build_cache``, successful C++ builds are kept in ``OUT/.build-cache`` by the hash of their
+    sources and toolchain, so identical sources (a resubmission, a regrade) are compiled once.
+    """
     for p in paths:
         locate(p)
     out = Path(out_dir)
@@ -140,7 +144,8 @@ def grade_batch(paths: list[str], plan: Plan, out_dir: str | Path, executor: str
             if on_done:
                 on_done(prev, True)
         else:
-            todo.append((sub_id, grade_task, (os.path.abspath(path), sub_id, plan)))
+            cache = str(Path(os.path.abspath(out)) / ".build-cache") if build_cache else None
+            todo.append((sub_id, grade_task, (os.path.abspath(path), sub_id, plan, cache)))
     display = dict(zip(ids, paths))
 
     def flush() -> None:

@@ -21,11 +21,13 @@ from pbm.errors import PbmError
 @click.option("--executor", default="process", show_default=True,
               help="'process' (local processes), 'serial', or dask://HOST:PORT (an existing Dask cluster)")
 @click.option("--regrade", is_flag=True, help="grade again even what an earlier run finished")
+@click.option("--build-cache/--no-build-cache", default=True, show_default=True,
+              help="keep successful C++ builds in OUT/.build-cache by the hash of their sources")
 @click.option("--gradescope", is_flag=True, help="Gradescope mode: grade ROOT/submission into ROOT/results")
 @click.option("--gradescope-root", default="/autograder", show_default=True, help="Gradescope's folder")
 @click.option("--print-default-rubric", is_flag=True, help="print the default rubric (to copy and edit) and exit")
 def grade_cmd(submissions: tuple[str, ...], rubric_path: str | None, out_dir: str, workers: int | None,
-              executor: str, regrade: bool, gradescope: bool, gradescope_root: str,
+              executor: str, regrade: bool, build_cache: bool, gradescope: bool, gradescope_root: str,
               print_default_rubric: bool) -> None:
     """Grade each SUBMISSION (a .py file, a C++ folder with a Makefile, or an executable)."""
     from . import rubric as rubric_mod
@@ -64,7 +66,7 @@ def grade_cmd(submissions: tuple[str, ...], rubric_path: str | None, out_dir: st
         click.echo(f"{report['id']}: {report['score']:.2f} / {report['max_score']:g}  [{how}]{note}", err=gradescope)
 
     summary = grade_batch(paths, plan, out_dir, executor=executor, workers=workers, regrade=regrade,
-                          on_done=progress)
+                          build_cache=build_cache and not gradescope, on_done=progress)
     click.echo(f"graded {summary.graded} of {n} submission(s), kept {summary.reused}; wrote {summary.out_dir}/"
                f"{{results.json, gradebook.csv, index.html, submissions/*/feedback.html}}",
                err=gradescope)

@@ -24,15 +24,20 @@ def submission_fingerprint(path: str, plan: Plan) -> str:
     return f"{fingerprint(locate(path))[:32]}-{plan.digest[:16]}-{GRADER_VERSION}"
 
 
-def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True) -> dict[str, Any]:
-    """The report of one submission: cases, score, build log, timings (and ``html`` if asked)."""
+def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True,
+                     build_cache: str | None = None) -> dict[str, Any]:
+    """The report of one submission: cases, score, build log, timings (and ``html`` if asked).
+
+    ``build_cache``: a folder (not writable by submissions) where successful C++ builds are kept by the
+    hash of their sources and toolchain, so a resubmission or a regrade does not compile again.
+    """
     t0 = time.perf_counter()
     limits = plan.rubric.limits.run_limits()
     report: dict[str, Any] = {"id": sub_id, "path": path, "rubric": plan.rubric.title,
                               "fingerprint": submission_fingerprint(path, plan), "grader_version": GRADER_VERSION,
                               "kind": None, "build": None, "error": None, "cases": []}
     try:
-        engine = SubmissionEngine(path, limits)
+        engine = SubmissionEngine(path, limits, build_cache)
     except PbmError as exc:
         report["error"] = str(exc)
         engine = None
@@ -42,7 +47,8 @@ def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True) -> d
         try:
             why = sub.prepare()
             if sub.kind == "make":
-                report["build"] = {"ok": why is None, "message": why, "log": sub.build_log}
+                report["build"] = {"ok": why is None, "message": why, "log": sub.build_log,
+                                   "cached": sub.build_cached}
             if why:
                 report["error"] = why
             keyed = plan.requests()

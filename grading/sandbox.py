@@ -70,10 +70,11 @@ class Limits:
     open_files: int = 256
 
     def scaled(self, n: int, startup_s: float = 1.0) -> "Limits":
-        """The limits for a child answering ``n`` requests in a row (outer limits of a batch)."""
+        """The limits for a child answering ``n`` requests in a row (outer limits of a batch): time adds
+        up; the output cap doubles (correct answers to a whole rubric are a few MiB at most)."""
         return Limits(wall_s=self.wall_s * n + startup_s, cpu_s=self.cpu_s * n + startup_s,
                       memory_mb=self.memory_mb, processes=self.processes,
-                      output_bytes=self.output_bytes * max(1, n), stderr_bytes=self.stderr_bytes,
+                      output_bytes=self.output_bytes * 2, stderr_bytes=self.stderr_bytes,
                       file_bytes=self.file_bytes, open_files=self.open_files)
 
 

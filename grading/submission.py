@@ -121,6 +121,21 @@ def sandbox_python() -> str:
                    " (install python3 outside any private home directory)")
 
 
+@cache
+def toolchain() -> str:
+    """The compiler and make versions a build depends on (part of the build cache's key)."""
+    import subprocess
+
+    out = []
+    for tool in ("g++", "make"):
+        try:
+            out.append(subprocess.run([tool, "--version"], capture_output=True, text=True, timeout=10).stdout
+                       .splitlines()[0])
+        except (OSError, IndexError, subprocess.SubprocessError):
+            out.append(f"{tool}: none")
+    return " | ".join(out)
+
+
 def _runner_source() -> bytes:
     return resources.files("grading").joinpath("child_runner.py").read_bytes()
 
@@ -128,9 +143,12 @@ def _runner_source() -> bytes:
 class Submission:
     """A located submission, built at most once, answering requests under the sandbox."""
 
-    def __init__(self, path: str | os.PathLike, limits: RunLimits | None = None) -> None:
+    def __init__(self, path: str | os.PathLike, limits: RunLimits | None = None,
+                 build_cache: str | os.PathLike | None = None) -> None:
         self.located = locate(path)
         self.limits = limits or RunLimits()
+        self.build_cache = Path(build_cache) if build_cache is not None else None
+        self.build_cached = False
         self._bin_dir: Path | None = None
         self._executable: str | None = None
         self.build_error: str | None = None
@@ -156,12 +174,40 @@ class Submission:
         if self.kind == "executable":
             shutil.copyfile(self.located.entry, target)
         else:
-            self.build_error = self._build(target)
-            if self.build_error:
-                return self.build_error
+            cached = self._cache_entry()
+            if cached is not None and (cached / "solution").is_file():
+                shutil.copyfile(cached / "solution", target)
+                self.build_log = (cached / "build.log").read_text(encoding="utf-8", errors="replace")
+                self.build_cached = True
+            else:
+                self.build_error = self._build(target)
+                if self.build_error:
+                    return self.build_error
+                if cached is not None:
+                    self._store(cached, target)
         os.chmod(target, 0o555)
         self._executable = str(target)
         return None
+
+    def _cache_entry(self) -> Path | None:
+        """Where a successful build of exactly these sources with this toolchain is kept (None: no cache)."""
+        if self.build_cache is None:
+            return None
+        key = hashlib.sha256(f"{fingerprint(self.located)}|{toolchain()}".encode()).hexdigest()[:40]
+        return self.build_cache / key
+
+    def _store(self, entry: Path, binary: Path) -> None:
+        """Keep a successful build (atomically: concurrent workers may store the same entry)."""
+        entry.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=entry.parent, prefix=".tmp-"))
+        shutil.copyfile(binary, tmp / "solution")
+        os.chmod(tmp / "solution", 0o555)
+        (tmp / "build.log").write_text(self.build_log, encoding="utf-8")
+        os.chmod(tmp, 0o755)
+        try:
+            os.rename(tmp, entry)
+        except OSError:  # another worker stored it first
+            shutil.rmtree(tmp, ignore_errors=True)
 
     def _build(self, target: Path) -> str | None:
         lease = sandbox.sandbox_uid()
@@ -321,9 +367,10 @@ class SubmissionEngine(Implementation):
 
     name = "student"
 
-    def __init__(self, path: str, limits: RunLimits | None = None) -> None:
+    def __init__(self, path: str, limits: RunLimits | None = None,
+                 build_cache: str | os.PathLike | None = None) -> None:
         super().__init__(None)
-        self.submission = Submission(path, limits)
+        self.submission = Submission(path, limits, build_cache)
         self.path = path
         self._unsupported: dict[str, str] = {}
         self._version: str | None = None

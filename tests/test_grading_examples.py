@@ -116,3 +116,23 @@ def test_pbm_run_with_a_missing_submission_is_one_line():
     proc = _pbm("run", "free_fall", "--engine", "student:no/such/file.py")
     assert proc.returncode == 2
     assert proc.stderr.strip() == "pbm: error: submission 'no/such/file.py' does not exist"
+
+
+@pytest.mark.slow
+@needs_gxx
+def test_the_build_cache_reuses_identical_sources_only(tmp_path):
+    import shutil
+
+    cache = tmp_path / "cache"
+    first = tmp_path / "a"
+    shutil.copytree(EXAMPLES / "cpp/solution", first, ignore=shutil.ignore_patterns("bin"))
+    twin = tmp_path / "b"
+    shutil.copytree(first, twin)
+    r1 = grade_submission(str(first), "a", default_plan(), html=False, build_cache=str(cache))
+    r2 = grade_submission(str(twin), "b", default_plan(), html=False, build_cache=str(cache))
+    assert (r1["build"]["cached"], r2["build"]["cached"]) == (False, True)
+    assert r1["score"] == r2["score"] == default_plan().rubric.max_score()
+    (twin / "main.cpp").write_text((twin / "main.cpp").read_text() + "\n// changed\n")
+    r3 = grade_submission(str(twin), "b", default_plan(), html=False, build_cache=str(cache))
+    assert r3["build"]["cached"] is False
+    assert len(list(cache.iterdir())) == 2
