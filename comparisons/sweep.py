@@ -89,13 +89,14 @@ class LadderConfig:
     repeats: int = 5  # timed runs per point (minimum taken)
     repeat_budget_s: float = 0.5  # stop repeating a point once its runs took this long, s
     point_budget_s: float = 8.0  # skip a point whose predicted run (2× the previous one's) is longer, s
+    default_budget_s: float | None = None  # skip the run at the scenario's dt if predicted longer (quick)
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process
 
     @classmethod
     def quick(cls) -> "LadderConfig":
         return cls(dt_min=1e-4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_budget_s=1.0,
-                   point_timeout_s=60.0)
+                   default_budget_s=8.0, point_timeout_s=60.0)
 
     def dts(self) -> list[float]:
         """dt_max, dt_max/2, … down to the last one ≥ dt_min (s)."""
@@ -472,8 +473,15 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
         out.update(metric=metric, unit=unit, target=target)
         out["points"] = _ladder_points(sc, runner, common, config, metric)
     if default_dt:  # after the ladder, whose first point warmed the engine up
-        rec = runner.run({**common, "dt": None, "keep_trajectory": True, "warmup": not out["points"]},
-                         config.point_timeout_s)
+        predicted = _predicted_default_s(sc, out["points"])
+        if config.default_budget_s is not None and predicted > config.default_budget_s:
+            request = sc.request()
+            rec = {"scenario": sc.name, "engine": label, "dt": request.dt, "steps": request.steps,
+                   "status": "skipped", "reason": f"skipped for cost in this run: predicted {predicted:.2g} s"
+                                                  f" > default_budget_s = {config.default_budget_s:g} s (--quick)"}
+        else:
+            rec = runner.run({**common, "dt": None, "keep_trajectory": True, "warmup": not out["points"]},
+                             config.point_timeout_s)
         rec.setdefault("engine", label)
         out["default"] = rec
     if prim is None or sc.time is None:
@@ -482,6 +490,19 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
     out["fit"] = fit_order([p["dt"] for p in ok], [p["error"] for p in ok])
     out["cost_at_target"] = cost_at_error(ok, out["target"])
     return out
+
+
+def _predicted_default_s(sc: Any, points: list[dict[str, Any]]) -> float:
+    """Seconds one run at the scenario's own dt should take, scaled by steps from the finest measured
+    point's run (setup included, so an overestimate when setup dominates); 0 when nothing was measured."""
+    measured = [p for p in points if p.get("status") == "ok" and (p.get("phases") or {}).get("engine_s")]
+    if sc.time is None or not measured:
+        return 0.0
+    last = measured[-1]
+    runs = max(1, len(last.get("timing_runs") or [0]) + (1 if last is points[0] else 0))
+    per_run = num(last["phases"]["engine_s"]) / runs
+    steps = max(1, round(sc.time.duration / sc.time.dt))
+    return per_run * max(1.0, steps / max(1, last.get("steps") or 1))
 
 
 def _ladder_points(sc: Any, runner: Any, common: dict[str, Any], config: LadderConfig,

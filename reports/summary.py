@@ -41,7 +41,7 @@ def main_metric(rec: dict[str, Any], scenario: str, model: str) -> str | None:
 
 def record_state(rec: dict[str, Any] | None) -> str:
     """pass | fail | crash | n/a for one default-dt record."""
-    if rec is None or rec.get("status") == "unsupported":
+    if rec is None or rec.get("status") in ("unsupported", "skipped"):
         return "n/a"
     if rec.get("status") != "ok":
         return "crash"

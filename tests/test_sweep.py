@@ -257,3 +257,10 @@ def test_child_runner_turns_bad_input_into_pbm_error():
             child.run({"scenario": "no_such_scenario", "engine": "reference", "dt": None}, timeout_s=60)
     finally:
         child.close()
+
+
+def test_default_run_skipped_for_cost_says_so():
+    cfg = LadderConfig(dt_max=1 / 30, dt_min=1 / 30 / 2**2, repeats=1, isolate=False, default_budget_s=0.0)
+    lad = run_ladder("free_fall", "reference", cfg)
+    assert lad["default"]["status"] == "skipped" and "default_budget_s" in lad["default"]["reason"]
+    assert all(p["status"] == "ok" for p in lad["points"])  # the ladder itself still ran
