@@ -249,6 +249,7 @@ def rows_z_up(a: np.ndarray) -> np.ndarray:
 class MujocoEngine(Implementation):
     name = "mujoco"
     VARIANTS = ["euler", "rk4", "implicit", "implicitfast"]
+    DEFAULT_VARIANT = "euler"  # plain `mujoco` is MuJoCo's default integrator
 
     @property
     def integrator(self) -> str:

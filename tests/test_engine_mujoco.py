@@ -450,7 +450,7 @@ def test_apex_heights_within_the_solref_bound(dt):
 def test_impacts_are_late_by_the_contact_durations(dt):
     """Soft contact: each contact lasts t* (the adapter's contact_duration) and the velocity turns
     positive t_rev = atan2(s, ζ)/(ω s) after first touch, so the n-th recorded impact is at
-    tₙ + (n − 1)t* + t_rev.  Allowed: the truth's 2n·dt for finding impacts on the step grid, one step
+    tₙ + (n − 1)t* + t_rev.  Allowed: 2n·dt for finding impacts on the step grid, one step
     per flight (a semi-implicit Euler flight from the ground lands one step early), and each earlier
     flight's T_j·½|δE/E| from the apex bound (flight time ∝ rebound speed)."""
     req = catalog.get("bouncing_ball").request(dt=dt)
@@ -470,7 +470,7 @@ def test_impacts_are_late_by_the_contact_durations(dt):
 @pytest.mark.xfail(strict=True, reason="finding: MuJoCo's soft contact lasts t* = 30.7 ms per bounce at"
                                        " dt = 1e-3 (ω = 100 rad/s), so impacts run late:"
                                        " impact_time_error_max = 0.138 s"
-                                       " against the rigid-contact bound 2n·dt = 0.010 s")
+                                       " against the rigid-contact bound n(n+1)·dt = 0.030 s")
 def test_impact_times_meet_the_rigid_contact_bound():
     rec = run_case("bouncing_ball", "mujoco", trajectories=False)
     assert all(c["passed"] for c in rec["checks"] if c["metric"] == "impact_time_error_max")
