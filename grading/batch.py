@@ -62,9 +62,10 @@ def _write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def grade_task(path: str, sub_id: str, plan: Plan, build_cache: str | None = None) -> dict[str, Any]:
+def grade_task(path: str, sub_id: str, plan: Plan, build_cache: str | None = None,
+               display: str | None = None) -> dict[str, Any]:
     """Worker entry point (top level, picklable)."""
-    return grade_submission(path, sub_id, plan, html=True, build_cache=build_cache)
+    return grade_submission(path, sub_id, plan, html=True, build_cache=build_cache, display=display)
 
 
 @dataclass
@@ -145,7 +146,7 @@ def grade_batch(paths: list[str], plan: Plan, out_dir: str | Path, executor: str
                 on_done(prev, True)
         else:
             cache = str(Path(os.path.abspath(out)) / ".build-cache") if build_cache else None
-            todo.append((sub_id, grade_task, (os.path.abspath(path), sub_id, plan, cache)))
+            todo.append((sub_id, grade_task, (os.path.abspath(path), sub_id, plan, cache, path)))
     display = dict(zip(ids, paths))
 
     def flush() -> None:

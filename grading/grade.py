@@ -25,15 +25,16 @@ def submission_fingerprint(path: str, plan: Plan) -> str:
 
 
 def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True,
-                     build_cache: str | None = None) -> dict[str, Any]:
+                     build_cache: str | None = None, display: str | None = None) -> dict[str, Any]:
     """The report of one submission: cases, score, build log, timings (and ``html`` if asked).
 
     ``build_cache``: a folder (not writable by submissions) where successful C++ builds are kept by the
     hash of their sources and toolchain, so a resubmission or a regrade does not compile again.
+    ``display``: how the report names the submission (default: ``path``).
     """
     t0 = time.perf_counter()
     limits = plan.rubric.limits.run_limits()
-    report: dict[str, Any] = {"id": sub_id, "path": path, "rubric": plan.rubric.title,
+    report: dict[str, Any] = {"id": sub_id, "path": display or path, "rubric": plan.rubric.title,
                               "fingerprint": submission_fingerprint(path, plan), "grader_version": GRADER_VERSION,
                               "kind": None, "build": None, "error": None, "cases": []}
     try:

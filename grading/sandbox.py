@@ -240,6 +240,22 @@ def workspace(owner: _UidLease | None, prefix: str = "pbm-sub-") -> Path:
     return path
 
 
+def empty(path: Path, owner: _UidLease | None) -> None:
+    """Make ``path`` an empty directory owned by the run again (as fresh as a new one, cheaper)."""
+    with os.scandir(path) as entries:
+        for e in entries:
+            if e.is_dir(follow_symlinks=False):
+                shutil.rmtree(e.path, ignore_errors=True)
+            else:
+                try:
+                    os.unlink(e.path)
+                except OSError:
+                    pass
+    os.chmod(path, 0o700)
+    if owner is not None:
+        os.chown(path, owner.uid, owner.uid)
+
+
 def give(path: Path, owner: _UidLease | None) -> None:
     """Hand a copied tree to the run's uid (so it can read and build in it)."""
     if owner is None:

@@ -184,7 +184,8 @@ def analyse(label: str, model: str, err: dict[str, np.ndarray], preds: dict[str,
         if pp == 0:
             continue
         fits[scheme] = (float(E @ P) / pp, float(np.linalg.norm(E - P)) / math.sqrt(pp), P)
-    order_txt = f", observed order {order + 0.0:.2f} from dt and dt/2" if order is not None else ""
+    order_txt = f", observed order {abs(order) if abs(order) < 0.005 else order:.2f} from dt and dt/2" \
+        if order is not None else ""
     if not fits:
         return Signature(None, [], math.nan, math.nan, order, False,
                          f"your {label} error cannot be compared with the Euler variants here")

@@ -255,30 +255,30 @@ class Submission:
         if self.kind == "python":
             return self._answer_python(requests, deadline)
         lease = sandbox.sandbox_uid()  # one uid for this submission's processes, killed at the end
+        ws = sandbox.workspace(lease)  # emptied before every request
         try:
-            return [self._answer_exec(r, deadline, lease) for r in requests]
+            return [self._answer_exec(r, deadline, lease, ws) for r in requests]
         finally:
             if lease is not None:
                 lease.release()
+            sandbox.remove_tree(ws)
 
     def _budget_error(self) -> Answer:
         return Answer(error=f"not run: the submission used up its total time budget of"
                             f" {self.limits.submission_wall_s:g} s on earlier requests")
 
-    def _answer_exec(self, request: Request, deadline: float, lease: sandbox._UidLease | None = None) -> Answer:
-        """One process per request, in a fresh directory; its leftovers are killed when it ends."""
+    def _answer_exec(self, request: Request, deadline: float, lease: sandbox._UidLease | None,
+                     ws: Path) -> Answer:
+        """One process per request, in an empty directory; its leftovers are killed when it fails."""
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
             return self._budget_error()
         lim = self.limits.request
         if remaining < lim.wall_s:
             lim = sandbox.Limits(**{**lim.__dict__, "wall_s": remaining})
-        ws = sandbox.workspace(lease)
-        try:
-            out = sandbox.run([self._executable], lim, cwd=ws, stdin=json.dumps(request.to_json()).encode(),
-                              owner=lease, kill_leftovers=not lease)
-        finally:
-            sandbox.remove_tree(ws)
+        sandbox.empty(ws, lease)
+        out = sandbox.run([self._executable], lim, cwd=ws, stdin=json.dumps(request.to_json()).encode(),
+                          owner=lease, kill_leftovers=not lease)
         if not out.ok:
             if lease is not None:
                 sandbox.kill_uid(lease.uid)  # whatever it started must not outlive this request
@@ -362,6 +362,18 @@ def _runner_lines(stdout: bytes, n: int) -> dict:
     return got
 
 
+@cache
+def process_build_cache() -> Path:
+    """A build cache private to this process (removed at exit): repeated engines on one C++ submission,
+    as a report's sweep creates them, compile it once."""
+    import atexit
+
+    path = Path(tempfile.mkdtemp(prefix="pbm-builds-"))
+    os.chmod(path, 0o755)
+    atexit.register(shutil.rmtree, path, True)
+    return path
+
+
 class SubmissionEngine(Implementation):
     """A submission as a harness engine (``student:PATH``)."""
 
@@ -370,7 +382,7 @@ class SubmissionEngine(Implementation):
     def __init__(self, path: str, limits: RunLimits | None = None,
                  build_cache: str | os.PathLike | None = None) -> None:
         super().__init__(None)
-        self.submission = Submission(path, limits, build_cache)
+        self.submission = Submission(path, limits, build_cache if build_cache is not None else process_build_cache())
         self.path = path
         self._unsupported: dict[str, str] = {}
         self._version: str | None = None
