@@ -18,7 +18,6 @@ from reports.theme import page
 
 from . import plots
 from .plan import Plan, PlannedCase
-from .signature import SERIES_BOUNDS
 
 TEMPLATE = jinja2.Environment(autoescape=True, trim_blocks=True, lstrip_blocks=True).from_string("""
 <h1>Feedback: {{ r.id }}</h1>
@@ -123,13 +122,6 @@ def _command(case: PlannedCase, path: str) -> str:
     return " ".join(shlex.quote(p) for p in parts)
 
 
-def _bound(case: PlannedCase, key: str) -> float | None:
-    for m in SERIES_BOUNDS.get(key, ()):
-        if m in case.truth.tolerances:
-            return float(case.truth.tolerances[m].bound)
-    return None
-
-
 def render(report: dict[str, Any], plan: Plan) -> str:
     """The complete HTML page of one submission's report."""
     by_name = {c.spec.name: c for c in plan.cases}
@@ -141,13 +133,8 @@ def render(report: dict[str, Any], plan: Plan) -> str:
         case = by_name.get(c["name"])
         if case is None or c["hidden"]:
             continue
-        svg = None
         traj = c.get("_plot")
-        if traj:
-            from .plots import _main_series
-
-            key = _main_series(case)[0]
-            svg = plots.trajectory_svg(case, traj, _bound(case, key))
+        svg = plots.trajectory_svg(case, traj) if traj else None
         extra[c["name"]] = {"svg": svg, "checks": case.checks, "command": _command(case, report["path"])}
     kind = {"python": "Python module", "make": "C++ (make)", "executable": "executable", None: "unknown"}[report["kind"]]
     body = TEMPLATE.render(r=report, models=list(models.items()), extra=extra, kind=kind,

@@ -1,7 +1,8 @@
 """Inline SVG plots for the feedback page: the student's trajectory against the truth, and its error.
 
 matplotlib's object API (no pyplot state, safe in worker processes), ``svg.fonttype = 'none'`` so text
-stays text, no external references: the SVG is pasted into the page as is.
+stays text, no external references: the SVG is pasted into the page as is.  The quantity shown is the
+one whose error is largest relative to its bound (what went wrong), else the model's main quantity.
 """
 
 from __future__ import annotations
@@ -12,42 +13,80 @@ from typing import Any
 import numpy as np
 
 from .plan import PlannedCase
+from .signature import SERIES_BOUNDS
 
-_RC = {"svg.fonttype": "none", "font.size": 8.5, "axes.formatter.use_mathtext": False, "axes.titlesize": 9, "axes.spines.top": False,
-       "axes.spines.right": False, "svg.hashsalt": "pbm"}
+_RC = {"svg.fonttype": "none", "font.size": 8.5, "axes.formatter.use_mathtext": False, "axes.titlesize": 9,
+       "axes.spines.top": False, "axes.spines.right": False, "svg.hashsalt": "pbm"}
+LABELS = {"position": "position {c} (m)", "velocity": "velocity {c} (m/s)", "angle": "angle Ω (rad)",
+          "angular_velocity": "angular velocity ω (rad/s)", "omega_body": "ω body (rad/s)"}
 
 
-def _main_series(case: PlannedCase) -> tuple[str, int | None, str]:
-    """(series key, component or None, axis label) of the quantity worth showing for this model."""
+def bound_for(case: PlannedCase, key: str) -> float | None:
+    """The tolerance that bounds the error of series ``key`` in this case, if any."""
+    for m in SERIES_BOUNDS.get(key, ()):
+        if m in case.truth.tolerances:
+            return float(case.truth.tolerances[m].bound)
+    return None
+
+
+def _arrays(case: PlannedCase, traj: dict[str, Any], key: str) -> tuple[np.ndarray, np.ndarray] | None:
+    if key not in traj or key not in case.truth.series:
+        return None
+    try:
+        got, want = np.asarray(traj[key], dtype=float), np.asarray(case.truth.series[key], dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return (got, want) if got.shape == want.shape else None
+
+
+def choose_series(case: PlannedCase, traj: dict[str, Any] | None) -> tuple[str, int | None]:
+    """(series key, component or None): the worst series relative to its bound if any exceeds it,
+    else the model's main quantity (the angle of a turning body, the position component that moves most)."""
+    worst, pick = 1.0, None
+    for key in SERIES_BOUNDS:
+        pair = _arrays(case, traj or {}, key)
+        b = bound_for(case, key)
+        if pair is None or not b:
+            continue
+        d = pair[0] - pair[1]
+        ratio = float(np.max(np.abs(d) if d.ndim == 1 else np.linalg.norm(d, axis=1))) / b
+        if ratio > worst:
+            worst = ratio
+            pick = (key, None if d.ndim == 1 or key == "omega_body" else int(np.argmax(np.max(np.abs(d), axis=0))))
+    if pick is not None:
+        return pick
+    series = case.truth.series
     if case.model == "rigid_body_3d":
-        return "omega_body", None, "ω body (rad/s)"
-    if case.model == "rigid_body_2d" and np.ptp(np.asarray(case.truth.series["angle"])) > 1e-9:
-        return "angle", None, "angle Ω (rad)"
-    pos = np.asarray(case.truth.series["position"]) if "position" in case.truth.series else None
-    if pos is not None:
-        j = int(np.argmax(np.ptp(pos, axis=0)))
-        return "position", j, f"position {'xyz'[j]} (m)"
-    return next(iter(case.truth.series), ""), None, ""
+        return "omega_body", None
+    if case.model == "rigid_body_2d" and np.ptp(np.asarray(series["angle"])) > 1e-9:
+        return "angle", None
+    if "position" in series:
+        return "position", int(np.argmax(np.ptp(np.asarray(series["position"]), axis=0)))
+    return next(iter(series), ""), None
 
 
-def trajectory_svg(case: PlannedCase, traj: dict[str, Any], bound: float | None) -> str | None:
+def _svg(fig) -> str:
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg")
+    svg = buf.getvalue()
+    return svg[svg.index("<svg"):]
+
+
+def trajectory_svg(case: PlannedCase, traj: dict[str, Any]) -> str | None:
     """Two panels: the quantity over time (truth and student), and the student's error with its bound."""
     if case.model == "bouncing_ball":
         return bounce_svg(case, traj)
     if not case.truth.series or not traj:
         return None
-    key, comp, ylabel = _main_series(case)
-    if key not in traj:
+    key, comp = choose_series(case, traj)
+    pair = _arrays(case, traj, key)
+    if pair is None:
         return None
-    try:
-        got = np.asarray(traj[key], dtype=float)
-        want = np.asarray(case.truth.series[key], dtype=float)
-    except (TypeError, ValueError):
-        return None
-    if got.shape != want.shape:
-        return None
+    got, want = pair
+    bound = bound_for(case, key)
     import matplotlib
     from matplotlib.figure import Figure
+    from matplotlib.ticker import LogFormatter
 
     t = case.request.sample_times()
     with matplotlib.rc_context(_RC):
@@ -57,37 +96,31 @@ def trajectory_svg(case: PlannedCase, traj: dict[str, Any], bound: float | None)
             for j in range(got.shape[1]):
                 a.plot(t, want[:, j], color=f"C{j}", lw=1.6, alpha=0.45)
                 a.plot(t, got[:, j], color=f"C{j}", lw=1.0, ls="--", label=f"yours, {'xyz'[j]}")
-            err = np.linalg.norm(got - want, axis=1)
         else:
             g = got[:, comp] if comp is not None else got
             w = want[:, comp] if comp is not None else want
             a.plot(t, w, color="#555", lw=2.2, alpha=0.5, label="truth")
             a.plot(t, g, color="C0", lw=1.1, ls="--", label="yours")
-            err = np.abs(got - want) if got.ndim == 1 else np.linalg.norm(got - want, axis=1)
+        err = np.abs(got - want) if got.ndim == 1 else np.linalg.norm(got - want, axis=1)
         a.set_xlabel("t (s)")
-        a.set_ylabel(ylabel)
+        a.set_ylabel(LABELS.get(key, key).format(c="xyz"[comp] if comp is not None else ""))
         a.legend(frameon=False, fontsize=7.5)
-        b.plot(t, np.maximum(err, 1e-300), color="C3", lw=1.1, label=f"|yours − truth| ({key.replace('_', ' ')})")
-        if bound:
-            b.axhline(bound, color="#1a7f37", lw=1.0, ls=":", label=f"bound {bound:.2g}")
-        if np.all(err[1:] > 0):
-            from matplotlib.ticker import LogFormatter
-
+        name = key.replace("_", " ")
+        positive = err[1:] > 0  # the initial state is exact: leave it out of a log axis
+        if positive.any() and positive.all():
+            b.plot(t[1:], err[1:], color="C3", lw=1.1, label=f"|yours − truth| ({name})")
             b.set_yscale("log")
             b.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))  # plain text: no mathtext to typeset
             b.yaxis.set_minor_formatter(LogFormatter(labelOnlyBase=True))
+        else:
+            b.plot(t, err, color="C3", lw=1.1, label=f"|yours − truth| ({name})")
+        if bound:
+            b.axhline(bound, color="#1a7f37", lw=1.0, ls=":", label=f"bound {bound:.2g}")
         b.set_xlabel("t (s)")
         b.set_ylabel("error")
         b.legend(frameon=False, fontsize=7.5)
         fig.subplots_adjust(left=0.09, right=0.985, bottom=0.17, top=0.96, wspace=0.3)
         return _svg(fig)
-
-
-def _svg(fig) -> str:
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg")
-    svg = buf.getvalue()
-    return svg[svg.index("<svg"):]
 
 
 def bounce_svg(case: PlannedCase, traj: dict[str, Any]) -> str | None:
@@ -113,5 +146,5 @@ def bounce_svg(case: PlannedCase, traj: dict[str, Any]) -> str | None:
         a.set_xlabel("t (s)")
         a.set_ylabel("height (m)")
         a.legend(frameon=False, fontsize=7.5, loc="upper right")
-        fig.subplots_adjust(left=0.09, right=0.985, bottom=0.17, top=0.96, wspace=0.3)
+        fig.subplots_adjust(left=0.09, right=0.985, bottom=0.17, top=0.96)
         return _svg(fig)
