@@ -179,6 +179,9 @@ def build_report(out_dir: str = "reports/out", quick: bool = False, engines: lis
     except KeyboardInterrupt as exc:
         interrupted = exc
     finally:
+        from comparisons.sweep import close_runners
+
+        close_runners()  # children of this process (serial executor); pool workers' children exit with them
         shutil.rmtree(cache, ignore_errors=True)
         results["timing"].update(run_s=time.perf_counter() - t_run, **phase_totals(results))
         results["timing"]["wall_s"] = time.perf_counter() - t_start

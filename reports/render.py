@@ -116,7 +116,8 @@ def scenario_view(name: str, results: dict[str, Any], idx: dict[str, Any], cmap:
         checks = {c["metric"]: c for c in rec.get("checks") or []}
         rows.append({"engine": eng, "state": summary.record_state(rec), "reason": rec.get("reason"), "rec": rec,
                      "checks": checks})
-    view = {"name": name, "sc": sc, "rows": rows, "columns": metric_columns(recs), "plots": [], "ladders": []}
+    view = {"name": name, "sc": sc, "rows": rows, "columns": metric_columns(recs), "plots": [], "ladders": [],
+            "notes": [(r["engine"], r["rec"]["notes"]) for r in rows if r["rec"] and r["rec"].get("notes")]}
     lads = [idx["ladders"][(name, e)] for e in engines if (name, e) in idx["ladders"]]
     lads_with_points = [lad for lad in lads if lad.get("metric") and lad.get("points")]
     spec = TRAJECTORY_BY_SCENARIO.get(name) or TRAJECTORY_BY_MODEL.get(sc["model"])
