@@ -166,7 +166,7 @@ def _contact_common(hc, request, rec, traj):
 
 
 def _bounce_rest(hc, request, rec, traj):
-    out, m, E, y, v, allow = _contact_common(hc, request, rec, traj)
+    out, m, E, _y, _v, allow = _contact_common(hc, request, rec, traj)
     if E is not None:
         ended = request.duration > m["zeno_time_s"]
         out.append(criterion("at_rest", float(E[-1]), allow, ended and E[-1] <= allow,
@@ -176,7 +176,7 @@ def _bounce_rest(hc, request, rec, traj):
 
 
 def _tunnelling(hc, request, rec, traj):
-    out, m, E, y, v, allow = _contact_common(hc, request, rec, traj)
+    out, m, E, y, v, _allow = _contact_common(hc, request, rec, traj)
     if E is not None:
         up = y[-1] > 0 and v[-1, 1] > 0
         out.append(criterion("rebounded", float(v[-1, 1]), 0.0, up,

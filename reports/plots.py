@@ -199,7 +199,7 @@ def convergence_svg(ladders: list[dict[str, Any]], cmap: dict[str, str], metric:
     if not any_pt and not failed:
         return None
     if failed:
-        lo, hi = ax.get_ylim() if any_pt else (1e-16, 1.0)
+        hi = ax.get_ylim()[1] if any_pt else 1.0
         for dt, c in failed:
             ax.plot([dt], [hi], marker="x", color=c, ms=7, mew=2, clip_on=False, ls="none")
         ax.plot([], [], marker="x", color="k", ls="none", label="failed at this dt")

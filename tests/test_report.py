@@ -58,7 +58,7 @@ def external_references(html: str) -> list[str]:
     bad += [f"<{t}>" for t in ("link", "iframe", "img", "object", "embed", "base") if p.tags.get(t)]
     bad += [m for m in re.findall(r"url\(\s*['\"]?([^)'\"]*)", html) if not m.startswith("#")]
     bad += re.findall(r"@import[^;]*", html)
-    bad += [f"<script src>" for _ in re.finditer(r"<script[^>]*\bsrc=", html)]
+    bad += ["<script src>" for _ in re.finditer(r"<script[^>]*\bsrc=", html)]
     return bad
 
 

@@ -13,7 +13,14 @@ import numpy as np
 import pytest
 
 from comparisons.sweep import (
-    ChildRunner, LadderConfig, cheaper_ratio, cost_at_error, fit_order, measure_point, primary_metric, run_ladder,
+    ChildRunner,
+    LadderConfig,
+    cheaper_ratio,
+    cost_at_error,
+    fit_order,
+    measure_point,
+    primary_metric,
+    run_ladder,
 )
 from comparisons.truths import rigid2d_rhs
 from pbm.protocol import Implementation, Request, Result, StepTimer
@@ -233,8 +240,8 @@ def test_child_runner_matches_in_process_and_survives_a_crash():
     assert there["status"] == "ok"
     assert there["metrics"]["position_error_max"] == here["metrics"]["position_error_max"]
 
-    crash = ChildRunner([sys.executable, "-c", "import os, signal, sys; sys.stdin.readline();"
-                                                " os.kill(os.getpid(), signal.SIGSEGV)"])
+    segfault = "import os, signal, sys; sys.stdin.readline(); os.kill(os.getpid(), signal.SIGSEGV)"
+    crash = ChildRunner([sys.executable, "-c", segfault])
     rec = crash.run(job, timeout_s=30)
     assert rec["status"] == "failed" and "SIGSEGV" in rec["reason"] and rec["dt"] == 1e-2
 
