@@ -16,7 +16,7 @@ import numpy as np
 from pbm.protocol import Request
 
 from . import elliptic, theory
-from .truths import Tolerance, Truth, torque_free, truth
+from .truths import Tolerance, Truth, _params_key, torque_free, truth
 
 
 def euler_rhs(inertia: np.ndarray):
@@ -42,7 +42,8 @@ def torque_free_flips(req: Request) -> Truth:
     if len(flips):
         mid = int(np.argsort(I)[1])
         e1_f = np.linalg.norm(theory.leading_error(f, np.asarray(p["omega0"], float), np.concatenate([[0.0], flips]),
-                                                   n_pos=0, velocity_only=True)[1:], axis=1)
+                                                   n_pos=0, velocity_only=True,
+                                                   cache_key=("torque_free", _params_key(p)))[1:], axis=1)
         w_f = sol.omega(flips)
         slope = np.abs(np.array([f(0.0, wi)[mid] for wi in w_f]))
         # max |ω̈_mid| over the run from second differences of the exact solution on a fine grid

@@ -20,7 +20,7 @@ central differences, so each scenario's tolerance follows from its own dynamics.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,15 +50,39 @@ def _jacobian(f: Rhs, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
     return J
 
 
+_DENSE: dict[Hashable, tuple[float, list]] = {}
+
+
 def leading_error(f: Rhs, y0: NDArray[np.float64], times: NDArray[np.float64], n_pos: int,
                   breakpoints: list[float] | None = None, scheme: str = "semi_implicit_euler",
-                  velocity_only: bool = False) -> NDArray[np.float64]:
+                  velocity_only: bool = False, cache_key: Hashable | None = None) -> NDArray[np.float64]:
     """e₁(t) at ``times`` (shape (k, len(y0))): the global error of ``scheme`` is dt·e₁(t) + O(dt²).
 
     ``y0 = (x, v)`` with the first ``n_pos`` components positions.  ``f`` must be smooth between
     ``breakpoints`` (engine switches), where the integration restarts.  With ``velocity_only`` the state
     is a velocity alone (e.g. ω of Euler's equations, updated by explicit Euler): local error −½ ȧ.
+    e₁ does not depend on dt, so with a ``cache_key`` that determines ``f`` (e.g. the scenario's
+    parameters) the dense solution is kept and reused for every dt of a sweep.
     """
+    times = np.asarray(times, dtype=float)
+    key = None if cache_key is None else (cache_key, scheme, velocity_only, n_pos,
+                                          tuple(np.asarray(y0, float).tolist()), tuple(breakpoints or ()))
+    cached = _DENSE.get(key) if key is not None else None
+    if cached is None or cached[0] < times[-1]:
+        cached = (float(times[-1]), _solve_dense(f, y0, float(times[-1]), n_pos, breakpoints, scheme, velocity_only))
+        if key is not None:
+            _DENSE[key] = cached
+    out = np.empty((len(times), len(y0)))
+    for a, b, sol in cached[1]:
+        inside = (times >= a) & (times <= b)
+        if inside.any():
+            out[inside] = sol(times[inside]).T[:, len(y0):]
+    return out
+
+
+def _solve_dense(f: Rhs, y0: NDArray[np.float64], t_end: float, n_pos: int, breakpoints: list[float] | None,
+                 scheme: str, velocity_only: bool) -> list:
+    """Piecewise dense solutions [(a, b, sol)] of (y, e₁) between the breakpoints."""
     cx, cv = SCHEMES[scheme]
     n = len(y0)
 
@@ -75,16 +99,15 @@ def leading_error(f: Rhs, y0: NDArray[np.float64], times: NDArray[np.float64], n
             src[n_pos:] = cv * ydot_dot[n_pos:]  # ȧ
         return np.concatenate([fy, J @ e + src])
 
-    edges = sorted({0.0, float(times[-1]), *[b for b in (breakpoints or []) if 0 < b < times[-1]]})
+    edges = sorted({0.0, t_end, *[b for b in (breakpoints or []) if 0 < b < t_end]})
     z = np.concatenate([np.asarray(y0, float), np.zeros(n)])
-    out = np.empty((len(times), n))
+    pieces = []
     for a, b in zip(edges[:-1], edges[1:]):
-        inside = (times >= a) & (times <= b)
-        sol = solve_ivp(rhs, (a, b), z, method="DOP853", rtol=1e-10, atol=1e-13, dense_output=True)
-        if inside.any():
-            out[inside] = sol.sol(times[inside]).T[:, n:]
+        # e₁ only sets a tolerance: 1e-9 relative is ample
+        sol = solve_ivp(rhs, (a, b), z, method="DOP853", rtol=1e-9, atol=1e-12, dense_output=True)
+        pieces.append((a, b, sol.sol))
         z = sol.y[:, -1]
-    return out
+    return pieces
 
 
 def roundoff(steps: int, scale: float) -> float:

@@ -63,6 +63,13 @@ def compute(truth_name: str, request: Request) -> Truth:
     return TRUTHS[truth_name](request)
 
 
+def _params_key(params: dict) -> str:
+    """A canonical text of the parameters, for caches of dt-independent solutions."""
+    import json
+
+    return json.dumps(params, sort_keys=True, default=str)
+
+
 def _first_order_tolerance(e1_norm: float, dt: float, steps: int, scale: float, what: str) -> Tolerance:
     bound = theory.REMAINDER_ALLOWANCE * e1_norm * dt + theory.roundoff(steps, scale)
     return Tolerance(bound, f"{what}: semi-implicit Euler's leading global error dt·|e₁| = {e1_norm * dt:.3g}"
@@ -206,7 +213,7 @@ def _rigid2d_truth(req: Request, series: np.ndarray) -> Truth:
     def f(tt, y):
         return rigid2d_rhs(p, _on(p["schedule"], tt))(tt, y)
 
-    e1 = theory.leading_error(f, y0, t, n_pos=3, breakpoints=breaks)
+    e1 = theory.leading_error(f, y0, t, n_pos=3, breakpoints=breaks, cache_key=("rigid2d", _params_key(p)))
     scale = float(np.abs(series).max())
     tol = {
         "position_error_final": _first_order_tolerance(float(np.linalg.norm(e1[-1, :2])), req.dt, req.steps, scale,
@@ -256,16 +263,29 @@ def rigid2d_closed(params: dict, t: np.ndarray) -> np.ndarray:
     return np.column_stack([x, y, ang, vx, vy, w])
 
 
+_ODE_CACHE: dict[tuple[str, float], tuple[float, list]] = {}
+
+
 def rigid2d_ode(params: dict, t: np.ndarray, rtol: float = 1e-12) -> np.ndarray:
-    """The rigid body ODE solved piecewise between engine switches with DOP853 at rtol 1e-12."""
-    y = np.array([*params["x0"], params["angle0"], *params["v0"], params["omega0"]], dtype=float)
+    """The rigid body ODE solved piecewise between engine switches with DOP853 at rtol 1e-12.
+
+    The dense solution depends on the parameters only, so it is kept and reused for every dt."""
+    key = (_params_key(params), rtol)
+    cached = _ODE_CACHE.get(key)
+    if cached is None or cached[0] < t[-1]:
+        y = np.array([*params["x0"], params["angle0"], *params["v0"], params["omega0"]], dtype=float)
+        pieces = []
+        for a, b, on in _segments(params, float(t[-1])):
+            sol = solve_ivp(rigid2d_rhs(params, on), (a, b), y, method="DOP853", rtol=rtol, atol=rtol * 1e-2,
+                            dense_output=True)
+            pieces.append((a, b, sol.sol))
+            y = sol.y[:, -1]
+        cached = _ODE_CACHE[key] = (float(t[-1]), pieces)
     out = np.empty((len(t), 6))
-    for a, b, on in _segments(params, float(t[-1])):
-        sol = solve_ivp(rigid2d_rhs(params, on), (a, b), y, method="DOP853", rtol=rtol, atol=rtol * 1e-2,
-                        dense_output=True)
+    for a, b, sol in cached[1]:
         inside = (t >= a) & (t <= b)
-        out[inside] = sol.sol(t[inside]).T
-        y = sol.y[:, -1]
+        if inside.any():
+            out[inside] = sol(t[inside]).T
     return out
 
 
@@ -297,7 +317,8 @@ def torque_free(req: Request) -> Truth:
         return np.array([(I[1] - I[2]) * y[1] * y[2] / I[0], (I[2] - I[0]) * y[2] * y[0] / I[1],
                          (I[0] - I[1]) * y[0] * y[1] / I[2]])
 
-    e1 = theory.leading_error(f, np.asarray(p["omega0"], float), t, n_pos=0, velocity_only=True)
+    e1 = theory.leading_error(f, np.asarray(p["omega0"], float), t, n_pos=0, velocity_only=True,
+                              cache_key=("torque_free", _params_key(p)))
     scale = float(np.abs(w).max())
     # δT = Σ Iᵢωᵢδωᵢ ≤ |Iω|·|δω| and |Iω| = |H| is constant: relative drift ≤ 2|H|·|δω|/(2T).
     e1n = np.linalg.norm(e1, axis=1)
