@@ -10,6 +10,8 @@ round-off, so no re-orthonormalisation is needed; a tiny drift is removed every 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -37,24 +39,57 @@ def quaternion_from_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 class RigidBody3D:
+    """ω and R as plain floats in the stepping loop: 3-vectors are too small for numpy to pay off
+    (each numpy call costs about a microsecond), so one step is ~40 float operations in Python."""
+
     def __init__(self, inertia_diag_kg_m2: ArrayLike, omega_body_rad_s: ArrayLike,
                  orientation: ArrayLike | None = None) -> None:
-        self.I = np.asarray(inertia_diag_kg_m2, dtype=float).reshape(3)
-        if np.any(self.I <= 0):
-            raise ValueError(f"principal moments must be positive (kg·m²), got {self.I}")
-        self.w = np.asarray(omega_body_rad_s, dtype=float).reshape(3).copy()
-        self.R = np.eye(3) if orientation is None else np.asarray(orientation, dtype=float).copy()
+        I = np.asarray(inertia_diag_kg_m2, dtype=float).reshape(3)
+        if np.any(I <= 0):
+            raise ValueError(f"principal moments must be positive (kg·m²), got {I}")
+        self.I = I
+        self._w = [float(x) for x in np.asarray(omega_body_rad_s, dtype=float).reshape(3)]
+        R = np.eye(3) if orientation is None else np.asarray(orientation, dtype=float)
+        self._R = [float(x) for x in R.reshape(9)]
         self._steps = 0
 
+    @property
+    def w(self) -> NDArray[np.float64]:
+        """Angular velocity in the body frame, rad/s."""
+        return np.array(self._w)
+
+    @property
+    def R(self) -> NDArray[np.float64]:
+        """Orientation, body → world."""
+        return np.array(self._R).reshape(3, 3)
+
     def step(self, dt: float, torque_body_n_m: ArrayLike = (0.0, 0.0, 0.0)) -> None:
-        I, w = self.I, self.w
-        alpha = (np.asarray(torque_body_n_m, dtype=float) - np.cross(w, I * w)) / I
-        self.w = w + dt * alpha
-        self.R = self.R @ expm_so3(self.w * dt)
+        I1, I2, I3 = self.I
+        w1, w2, w3 = self._w
+        t1, t2, t3 = torque_body_n_m
+        # α = I⁻¹(τ − ω × Iω), then ω ← ω + α dt
+        w1, w2, w3 = (w1 + dt * (t1 - (I3 - I2) * w2 * w3) / I1,
+                      w2 + dt * (t2 - (I1 - I3) * w3 * w1) / I2,
+                      w3 + dt * (t3 - (I2 - I1) * w1 * w2) / I3)
+        self._w = [w1, w2, w3]
+        # R ← R · exp([ω dt]×), Rodrigues: E + a K + b K², K = [ω dt]×
+        x, y, z = w1 * dt, w2 * dt, w3 * dt
+        th2 = x * x + y * y + z * z
+        if th2 < 1e-16:
+            a, b = 1.0, 0.5
+        else:
+            th = math.sqrt(th2)
+            a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+        E = (1 - b * (y * y + z * z), -a * z + b * x * y, a * y + b * x * z,
+             a * z + b * x * y, 1 - b * (x * x + z * z), -a * x + b * y * z,
+             -a * y + b * x * z, a * x + b * y * z, 1 - b * (x * x + y * y))
+        r = self._R
+        self._R = [r[3 * i] * E[j] + r[3 * i + 1] * E[3 + j] + r[3 * i + 2] * E[6 + j]
+                   for i in range(3) for j in range(3)]
         self._steps += 1
         if self._steps % 1000 == 0:
             u, _, vt = np.linalg.svd(self.R)
-            self.R = u @ vt
+            self._R = [float(v) for v in (u @ vt).reshape(9)]
 
     def kinetic_energy(self) -> float:
         """T = ½ ωᵀ I ω, J."""
