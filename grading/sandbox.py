@@ -54,6 +54,7 @@ _libc = ctypes.CDLL(None, use_errno=True) if os.name == "posix" else None
 _slot_lock = threading.Lock()
 _slots: set[int] = set()
 _next_slot = [0]
+_probe_failure: list[str] = []
 
 
 @dataclass(frozen=True)
@@ -186,6 +187,24 @@ def _user_process_count() -> int:
 
 
 @cache
+def network_flags() -> int | None:
+    """The unshare flags that give a child an empty network namespace here, or None if the kernel refuses
+    (probed once per process with a forked child)."""
+    if _libc is None:
+        return None
+    flags = CLONE_NEWNET if is_root() else CLONE_NEWUSER | CLONE_NEWNET
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the probe child
+        os._exit(0 if _libc.unshare(flags) == 0 else min(ctypes.get_errno(), 255) or 255)
+    _, status = os.waitpid(pid, 0)
+    code = os.waitstatus_to_exitcode(status)
+    if code == 0:
+        return flags
+    _probe_failure.append(os.strerror(code) if code > 0 else f"signal {-code}")
+    return None
+
+
+@cache
 def capabilities() -> dict[str, str]:
     """What the sandbox can enforce on this machine, in words (for the docs and the feedback page)."""
     out = {"limits": "RLIMIT_CPU, RLIMIT_AS, RLIMIT_NPROC, RLIMIT_FSIZE, RLIMIT_NOFILE, RLIMIT_CORE=0"}
@@ -193,9 +212,12 @@ def capabilities() -> dict[str, str]:
                        else "the grader's own uid (not root: file permissions cannot protect its files)")
     probe = run(["/bin/cat", "/proc/net/dev"], Limits(wall_s=5, cpu_s=5), cwd=tempfile.gettempdir())
     interfaces = [ln.split(":")[0].strip() for ln in probe.stdout.decode(errors="replace").splitlines()[2:]]
-    out["network"] = ("none: a new network namespace with only a loopback device"
-                      if probe.ok and interfaces and set(interfaces) <= {"lo"}
-                      else "NOT isolated: this kernel refused a new network namespace")
+    if network_flags() is None:
+        out["network"] = f"NOT isolated: this kernel refuses new network namespaces ({', '.join(_probe_failure)})"
+    elif probe.ok and set(interfaces) <= {"lo"}:
+        out["network"] = "none: a new network namespace with only a loopback device"
+    else:
+        out["network"] = f"unknown: the probe saw {interfaces} ({probe.failure() or 'no failure'})"
     return out
 
 
@@ -204,11 +226,11 @@ def capabilities() -> dict[str, str]:
 def _preexec(limits: Limits, uid: int | None, extra_nproc: int) -> None:  # pragma: no cover - in the child
     """Between fork and exec: namespaces, identity, then limits (the memory limit last)."""
     os.umask(0o077)
-    if _libc is not None:
-        if uid is not None or is_root():
-            _libc.unshare(CLONE_NEWNET)
-        else:
-            _libc.unshare(CLONE_NEWUSER | CLONE_NEWNET)
+    if _libc is not None and network_flags() is not None:
+        if _libc.unshare(network_flags()) != 0:
+            # this machine can isolate the network (the probe did): never run without it
+            err = ctypes.get_errno()
+            raise OSError(err, f"could not create a network namespace ({os.strerror(err)})")
     cpu = max(1, int(limits.cpu_s + 0.999))
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 1))
@@ -283,19 +305,26 @@ def run(argv: list[str], limits: Limits, cwd: str | os.PathLike, stdin: bytes = 
     uid = lease.uid if lease is not None else None
     extra = 0 if uid is not None else _user_process_count()
     env = env if env is not None else minimal_env(cwd)
+    network_flags()  # probed here, in the parent, never between fork and exec
     t0 = time.perf_counter()
     try:
         proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 cwd=cwd, env=env, close_fds=True, start_new_session=True,
                                 preexec_fn=lambda: _preexec(limits, uid, extra))
-    except OSError as exc:
+    except (OSError, subprocess.SubprocessError) as exc:
         if lease is not None and owner is None:
             lease.release()
-        why = "permission denied" if exc.errno == errno.EACCES else exc.strerror
-        return Outcome(b"", f"cannot start {argv[0]}: {why}".encode(), 127, 0.0, limits=limits)
+        why = "permission denied" if getattr(exc, "errno", None) == errno.EACCES else (
+            getattr(exc, "strerror", None) or str(exc))
+        return Outcome(b"", f"the sandbox could not start {os.path.basename(argv[0])}: {why}".encode(), 127, 0.0,
+                       limits=limits)
     reaped: list = []
     try:
         out, err, timed_out, overflow = _communicate(proc, stdin, limits, t0, reaped)
+        if not (timed_out or overflow):
+            # its pipes are closed, but it may still be exiting (coreutils close stdout in an atexit
+            # handler): let it finish within the deadline rather than kill it mid-exit
+            timed_out = not _wait_exit(proc, reaped, t0 + limits.wall_s)
     finally:
         _kill_group(proc.pid)
         if uid is not None and (kill_leftovers or owner is None):
@@ -306,6 +335,17 @@ def run(argv: list[str], limits: Limits, cwd: str | os.PathLike, stdin: bytes = 
         lease.release()
     return Outcome(out, err, proc.returncode, time.perf_counter() - t0, usage.ru_utime + usage.ru_stime,
                    timed_out=timed_out, output_overflow=overflow, limits=limits)
+
+
+def _wait_exit(proc: subprocess.Popen, reaped: list, deadline: float) -> bool:
+    """Poll (1 ms, growing to 20 ms) until the main process exits or the deadline passes."""
+    pause = 0.001
+    while not _exited(proc, reaped):
+        if time.perf_counter() >= deadline:
+            return False
+        time.sleep(pause)
+        pause = min(pause * 2, 0.02)
+    return True
 
 
 def _kill_group(pgid: int) -> None:

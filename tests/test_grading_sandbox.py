@@ -124,7 +124,7 @@ def test_the_submission_cannot_write_outside_its_folder(tmp_path):
 
 def test_no_network_where_the_kernel_allows_it(tmp_path):
     if "none" not in sandbox.capabilities()["network"]:
-        pytest.skip("this kernel refuses new network namespaces")
+        pytest.skip(sandbox.capabilities()["network"])
     out = py("import socket; socket.create_connection(('192.0.2.1', 80), timeout=2)", tmp_path)
     assert "Network is unreachable" in out.failure()
 
