@@ -9,7 +9,8 @@ Every run gets:
   ``RLIMIT_CORE = 0``;
 - stdout read up to a cap (the program is killed when it prints more), stderr kept up to a cap;
 - no network: a new, empty network namespace (``unshare(CLONE_NEWNET)``; as non-root
-  ``CLONE_NEWUSER | CLONE_NEWNET``), where the kernel allows it;
+  ``CLONE_NEWUSER | CLONE_NEWNET``), where the kernel allows it (:func:`network_flags` probes once;
+  from then on a run whose namespace cannot be made does not start);
 - when the grader runs as root, a **unique unprivileged uid** for the run (:func:`sandbox_uid`).
 
 Why a unique uid rather than ``nobody``: ``RLIMIT_NPROC`` counts the processes of a *user* and is
