@@ -47,6 +47,19 @@ def not_an_engine_model(model: str) -> str | None:
     return NOT_AN_ENGINE_MODEL.get(model)
 
 
+def scenario_shape(scenario: str | None) -> str | None:
+    """The ``shape`` parameter of a catalog scenario, for ``supports()``; None when it is not known
+    before the request runs (no scenario, or a scenario file outside the catalog)."""
+    if scenario is None:
+        return None
+    from pbm import scenario as catalog
+
+    try:
+        return str(catalog.get(scenario).params["shape"].value)
+    except Exception:  # not in the catalog (e.g. a file): decided when the request runs
+        return None
+
+
 def check_schedule(schedule: list[dict[str, Any]], engine_names: list[str]) -> None:
     """Raise :class:`~pbm.errors.ScenarioError` (one line) if a segment names an unknown engine."""
     for seg in schedule:

@@ -81,7 +81,7 @@ from pbm.errors import ScenarioError
 from pbm.protocol import Implementation, Request, Result, Setting, StepTimer, Unsupported
 from reference_impl.rigid2d import SLIDES_ENGINES
 
-from .common import BounceTracker, not_an_engine_model, sample_gaps, y_up_to_z_up
+from .common import BounceTracker, not_an_engine_model, sample_gaps, scenario_shape, y_up_to_z_up
 
 #: variant → MJCF integrator name
 INTEGRATORS: dict[str, str] = {"euler": "Euler", "rk4": "RK4", "implicit": "implicit",
@@ -194,17 +194,6 @@ def contact_solref(e: float, dt: float) -> tuple[list[float], float, float, str]
 
 # -- the engine ----------------------------------------------------------------------------------
 
-def _scenario_shape(scenario: str | None) -> str | None:
-    if scenario is None:
-        return None
-    from pbm import scenario as catalog
-
-    try:
-        return str(catalog.get(scenario).params["shape"].value)
-    except Exception:  # not in the catalog (e.g. a file): decided when the request runs
-        return None
-
-
 def _step(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
     if n > 0:
         mujoco.mj_step(model, data, nstep=n)
@@ -271,7 +260,7 @@ class MujocoEngine(Implementation):
         if why is not None:
             return why
         if model == "inertia":
-            shape = _scenario_shape(scenario)
+            shape = scenario_shape(scenario)
             if shape in NO_SUCH_SHAPE:
                 return NO_SUCH_SHAPE[shape]
         return super().supports(model, scenario)

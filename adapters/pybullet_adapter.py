@@ -36,6 +36,7 @@ from .common import (
     check_schedule,
     not_an_engine_model,
     sample_gaps,
+    scenario_shape,
     warm_up,
     y_up_to_z_up,
     z_up_to_y_up,
@@ -85,17 +86,6 @@ def _wrap_pi(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def _scenario_shape(scenario: str | None) -> str | None:
-    if scenario is None:
-        return None
-    from pbm import scenario as catalog
-
-    try:
-        return str(catalog.get(scenario).params["shape"].value)
-    except Exception:  # not in the catalog (e.g. a file): decided when the request runs
-        return None
-
-
 @contextmanager
 def connected() -> Iterator[int]:
     """A fresh DIRECT physics client id, disconnected on exit."""
@@ -121,7 +111,7 @@ class PyBulletEngine(Implementation):
         if why is not None:
             return why
         if model == "inertia":
-            shape = _scenario_shape(scenario)
+            shape = scenario_shape(scenario)
             if shape is not None and shape not in SOLID_SHAPES:
                 return SHAPE_WHY.get(shape, f"PyBullet has no collision shape for a {shape}")
         return super().supports(model, scenario)

@@ -25,7 +25,7 @@ import pymunk
 from pbm.protocol import Implementation, Request, Result, Setting, StepTimer, Unsupported
 from reference_impl.rigid2d import SLIDES_ENGINES, engines_on_at
 
-from .common import BounceTracker, check_schedule, not_an_engine_model, sample_gaps, warm_up
+from .common import BounceTracker, check_schedule, not_an_engine_model, sample_gaps, scenario_shape, warm_up
 
 #: models pymunk cannot run, and why
 PLANAR_ONLY: dict[str, str] = {
@@ -57,17 +57,6 @@ def planar(params: dict[str, Any], *keys: str) -> None:
             raise Unsupported(f"pymunk is planar: {key} has a z component ({v[2]:g})")
 
 
-def _scenario_shape(scenario: str | None) -> str | None:
-    if scenario is None:
-        return None
-    from pbm import scenario as catalog
-
-    try:
-        return str(catalog.get(scenario).params["shape"].value)
-    except Exception:  # not in the catalog (e.g. a file): decided when the request runs
-        return None
-
-
 class PymunkEngine(Implementation):
     name = "pymunk"
     VARIANTS: list[str] = []
@@ -80,7 +69,7 @@ class PymunkEngine(Implementation):
         if why is not None:
             return why
         if model == "inertia":
-            shape = _scenario_shape(scenario)
+            shape = scenario_shape(scenario)
             if shape is not None and shape not in PLANAR_SHAPES:
                 return SOLID_3D_WHY.format(shape=shape)
         return super().supports(model, scenario)
