@@ -403,16 +403,16 @@ class SubmissionEngine(Implementation):
         return self._unsupported.get(model)
 
     def run(self, request: Request) -> Result:
-        return self.run_many([request])[0]
+        """One request; a failure of the submission raises (the runner records it as the case's reason)."""
+        out = self.run_many([request])[0]
+        if isinstance(out, BaseException):
+            raise out
+        return out
 
     def run_many(self, requests: list[Request]) -> list[Result | BaseException]:
-        """Answer several requests in one go (one child for a Python submission)."""
-        out: list[Result | BaseException] = []
-        for request, ans in zip(requests, self.submission.answer(requests)):
-            out.append(self.to_result(request, ans))
-        if len(requests) == 1 and isinstance(out[0], BaseException):
-            raise out[0]
-        return out
+        """Answer several requests in one go (one child for a Python submission); failures are returned,
+        one per request, not raised."""
+        return [self.to_result(r, a) for r, a in zip(requests, self.submission.answer(requests))]
 
     def to_result(self, request: Request, ans: Answer) -> Result | BaseException:
         if ans.error is not None:

@@ -1,7 +1,8 @@
 # Build the submission: `make` must produce bin/solution (the protocol's executable).
 CXX      ?= g++
-# -O1: these programs run for milliseconds; -O2 compiles ~40 % longer for no measurable gain.
-CXXFLAGS ?= -std=c++17 -O1 -Wall -Wextra
+# -O0: these programs run for milliseconds, so optimising only costs build time (-O1 doubles it);
+# use -O2 for long runs of your own.
+CXXFLAGS ?= -std=c++17 -O0 -Wall -Wextra
 
 bin/solution: main.cpp json.hpp
 	mkdir -p bin
