@@ -70,6 +70,9 @@ class CaseSpec(BaseModel):
     set: dict[str, Any] = Field(default_factory=dict)
     signature: bool | None = Field(None, description="also run at dt/2 to measure the error's order"
                                                      " (default: visible trajectory cases)")
+    tolerance_factor: float = Field(1.0, gt=0, description="multiplies every accuracy bound of the case"
+                                                           " (1: the bounds as derived from the lecture's method)")
+    partial_credit_multiple: float | None = Field(None, gt=1.0, description="this case's own multiple")
 
     @field_validator("name")
     @classmethod

@@ -64,10 +64,13 @@ def accuracy(case: PlannedCase, result: Result, multiple: float) -> tuple[float,
     rec = complete_record(record_for(sc, case.request, result.engine), sc, case.request, result, truth=case.truth,
                           trajectories=False)
     lines = []
+    factor = case.spec.tolerance_factor
+    multiple = case.spec.partial_credit_multiple or multiple
     for c in rec.get("checks", []):
-        v, b = _as_float(c["value"]), _as_float(c["bound"])
+        v, b = _as_float(c["value"]), _as_float(c["bound"]) * factor
+        why = c["why"] if factor == 1.0 else f"{c['why']}; × {factor:g} (the rubric's tolerance_factor)"
         lines.append({"metric": c["metric"], "value": v if math.isfinite(v) else None, "bound": b,
-                      "credit": credit(v, b, multiple), "why": c["why"]})
+                      "credit": credit(v, b, multiple), "why": why})
     if rec.get("status") != "ok" or not lines:
         return 0.0, lines, rec
     share = case.spec.points / len(lines)

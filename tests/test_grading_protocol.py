@@ -148,3 +148,30 @@ def test_protocol_doc_lists_every_output_key():
         assert f"### `{model}`" in doc
         for key in [*values, *traj]:
             assert f"`{key}`" in doc, (model, key)
+
+
+def test_tolerance_factor_and_multiple_scale_the_credit(tmp_path):
+    """A case's tolerance_factor multiplies its bounds: explicit Euler's bounce impacts (just outside the
+    semi-implicit bound) earn full credit once the bound is doubled, and less with a smaller multiple."""
+    from grading.plan import build
+    from grading.scoring import accuracy
+    from grading.submission import SubmissionEngine
+    from test_grading_support import FLAWED
+
+    f = tmp_path / "r.toml"
+    base = '[[cases]]\nname = "b"\nscenario = "bouncing_ball"\nduration = 2.5\nset = { n_apex = 3 }\n'
+    f.write_text(base)
+    plain = build(load(f)).cases[0]
+    f.write_text(base + "tolerance_factor = 4.0\n")
+    loose = build(load(f)).cases[0]
+    f.write_text(base + "partial_credit_multiple = 2.0\n")
+    strict = build(load(f)).cases[0]
+    res = SubmissionEngine(str(FLAWED / "explicit_euler")).run(plain.request)
+    p_plain, lines, _ = accuracy(plain, res, 10.0)
+    p_loose, loose_lines, _ = accuracy(loose, res, 10.0)
+    p_strict, _, _ = accuracy(strict, res, 10.0)
+    assert [ln["bound"] * 4 for ln in lines] == pytest.approx([ln["bound"] for ln in loose_lines])
+    assert all("tolerance_factor" in ln["why"] for ln in loose_lines)
+    assert p_plain < plain.spec.points  # explicit Euler misses the lecture's bound on an impact time
+    assert p_loose == plain.spec.points
+    assert p_strict < p_plain
