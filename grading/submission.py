@@ -366,11 +366,12 @@ def _runner_lines(stdout: bytes, n: int) -> dict:
 def process_build_cache() -> Path:
     """A build cache private to this process (removed at exit): repeated engines on one C++ submission,
     as a report's sweep creates them, compile it once."""
-    import atexit
+    from multiprocessing.util import Finalize
 
     path = Path(tempfile.mkdtemp(prefix="pbm-builds-"))
     os.chmod(path, 0o755)
-    atexit.register(shutil.rmtree, path, True)
+    # runs at interpreter exit and also when a multiprocessing worker ends (which skips atexit)
+    Finalize(None, shutil.rmtree, args=(path, True), exitpriority=0)
     return path
 
 
