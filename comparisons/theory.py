@@ -39,7 +39,8 @@ SCHEMES = {
 REMAINDER_ALLOWANCE = 1.25
 
 
-def _jacobian(f: Rhs, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
+def jacobian(f: Rhs, t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """∂f/∂y at (t, y) by central differences with steps 1e-6·max(1, |yⱼ|)."""
     n = len(y)
     J = np.empty((n, n))
     for j in range(n):
@@ -89,7 +90,7 @@ def _solve_dense(f: Rhs, y0: NDArray[np.float64], t_end: float, n_pos: int, brea
     def rhs(t, z):
         y, e = z[:n], z[n:]
         fy = f(t, y)
-        J = _jacobian(f, t, y)
+        J = jacobian(f, t, y)
         ydot_dot = J @ fy  # d/dt f(y(t)) on a smooth piece
         src = np.empty(n)
         if velocity_only:

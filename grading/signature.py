@@ -70,17 +70,6 @@ def predictions(request: Request) -> dict[str, dict[str, np.ndarray]]:
     return out
 
 
-def _jacobian(f, t: float, y: np.ndarray) -> np.ndarray:
-    n = len(y)
-    J = np.empty((n, n))
-    for j in range(n):
-        h = 1e-6 * max(1.0, abs(y[j]))
-        e = np.zeros(n)
-        e[j] = h
-        J[:, j] = (f(t, y + e) - f(t, y - e)) / (2 * h)
-    return J
-
-
 def leading_errors(f, y0: np.ndarray, times: np.ndarray, n_pos: int,
                    breakpoints: list[float] | None = None) -> dict[str, np.ndarray]:
     """e₁(t) of every scheme in :data:`comparisons.theory.SCHEMES` in one integration.
@@ -97,7 +86,7 @@ def leading_errors(f, y0: np.ndarray, times: np.ndarray, n_pos: int,
     def rhs(t, z):
         y = z[:n]
         fy = f(t, y)
-        J = _jacobian(f, t, y)
+        J = theory.jacobian(f, t, y)
         ydd = J @ fy
         out = [fy]
         for i in range(m):
