@@ -73,7 +73,7 @@ TEMPLATE = jinja2.Environment(autoescape=True, trim_blocks=True, lstrip_blocks=T
 {% if c.first_wrong %}<li>first quantity that goes wrong: {{ c.first_wrong }}</li>{% endif %}
 {% if c.mistake %}<li><strong>likely cause:</strong> {{ c.mistake.message }}</li>{% endif %}
 </ul>
-{% if extra[c.name].svg %}<figure class="plot">{{ extra[c.name].svg|safe }}<figcaption>{{ c.label }}: yours (dashed) against the analytic truth, and your error over time with the bound the lecture's method meets at this dt.</figcaption></figure>{% endif %}
+{% if extra[c.name].svg %}<figure class="plot">{{ extra[c.name].svg|safe }}<figcaption>{{ c.label }}: {{ extra[c.name].caption }}</figcaption></figure>{% endif %}
 <p class="note">Reproduce: <code>{{ extra[c.name].command }}</code></p>
 {% endfor %}
 
@@ -139,7 +139,11 @@ def render(report: dict[str, Any], plan: Plan) -> str:
             continue
         traj = c.get("_plot")
         svg = plots.trajectory_svg(case, traj) if traj else None
-        extra[c["name"]] = {"svg": svg, "checks": case.checks, "command": _command(case, report["path"])}
+        caption = ("yours (dashed) against the analytic truth, and your error over time with the bound the lecture's"
+                   " method meets at this dt." if case.truth.series else
+                   "yours over time, with the truth's events marked (dotted).")
+        extra[c["name"]] = {"svg": svg, "caption": caption, "checks": case.checks,
+                            "command": _command(case, report["path"])}
     kind = {"python": "Python module", "make": "C++ (make)", "executable": "executable", None: "unknown"}[report["kind"]]
     body = TEMPLATE.render(r=report, models=list(models.items()), extra=extra, kind=kind,
                            hidden=[c for c in report["cases"] if c["hidden"]], num=_num, badge=_badge,

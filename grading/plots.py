@@ -1,13 +1,13 @@
 """Inline SVG plots for the feedback page: the student's trajectory against the truth, and its error.
 
-matplotlib's object API (no pyplot state, safe in worker processes), ``svg.fonttype = 'none'`` so text
-stays text, no external references: the SVG is pasted into the page as is.  The quantity shown is the
+Drawn by :mod:`grading.svgplot` (SVG elements written directly: a page has one figure per visible case,
+and matplotlib's drawing was most of the cost of grading a submission), with no external references: the
+SVG is pasted into the page as is.  The quantity shown is the
 one whose error is largest relative to its bound (what went wrong), else the model's main quantity.
 """
 
 from __future__ import annotations
 
-import io
 from typing import Any
 
 import numpy as np
@@ -16,9 +16,8 @@ from pbm import registry
 
 from .plan import PlannedCase
 from .signature import sample_bound, series_bounds
+from .svgplot import Line, Panel, figure
 
-_RC = {"svg.fonttype": "none", "font.size": 8.5, "axes.formatter.use_mathtext": False, "axes.titlesize": 9,
-       "axes.spines.top": False, "axes.spines.right": False, "svg.hashsalt": "pbm"}
 LABELS = {"position": "position {c} (m)", "velocity": "velocity {c} (m/s)", "angle": "angle Ω (rad)",
           "angular_velocity": "angular velocity ω (rad/s)", "omega_body": "ω body (rad/s)"}
 
@@ -78,13 +77,6 @@ def choose_series(case: PlannedCase, traj: dict[str, Any] | None) -> tuple[str, 
     return next(iter(series), ""), None
 
 
-def _svg(fig) -> str:
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg")
-    svg = buf.getvalue()
-    return svg[svg.index("<svg"):]
-
-
 def trajectory_svg(case: PlannedCase, traj: dict[str, Any]) -> str | None:
     """Two panels: the quantity over time (truth and student), and the student's error with its bound."""
     plot = registry.model(case.model).plot
@@ -98,46 +90,33 @@ def trajectory_svg(case: PlannedCase, traj: dict[str, Any]) -> str | None:
         return None
     got, want = pair
     bound = bound_for(case, key)
-    import matplotlib
-    from matplotlib.figure import Figure
-    from matplotlib.ticker import LogFormatter
-
     t = case.request.sample_times()
-    with matplotlib.rc_context(_RC):
-        fig = Figure(figsize=(7.2, 2.5), dpi=72)
-        a, b = fig.subplots(1, 2)
-        if got.ndim == 2 and comp is None:
-            for j in range(got.shape[1]):
-                a.plot(t, want[:, j], color=f"C{j}", lw=1.6, alpha=0.45)
-                a.plot(t, got[:, j], color=f"C{j}", lw=1.0, ls="--", label=f"yours, {'xyz'[j]}")
-        else:
-            g = got[:, comp] if comp is not None else got
-            w = want[:, comp] if comp is not None else want
-            a.plot(t, w, color="#555", lw=2.2, alpha=0.5, label="truth")
-            a.plot(t, g, color="C0", lw=1.1, ls="--", label="yours")
-        err = np.abs(got - want) if got.ndim == 1 else np.linalg.norm(got - want, axis=1)
-        a.set_xlabel("t (s)")
-        a.set_ylabel(LABELS.get(key, key).format(c="xyz"[comp] if comp is not None else ""))
-        a.legend(frameon=False, fontsize=7.5)
-        name = key.replace("_", " ")
-        positive = err[1:] > 0  # the initial state is exact: leave it out of a log axis
-        if positive.any() and positive.all():
-            b.plot(t[1:], err[1:], color="C3", lw=1.1, label=f"|yours − truth| ({name})")
-            b.set_yscale("log")
-            b.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))  # plain text: no mathtext to typeset
-            b.yaxis.set_minor_formatter(LogFormatter(labelOnlyBase=True))
-        else:
-            b.plot(t, err, color="C3", lw=1.1, label=f"|yours − truth| ({name})")
-        per = getattr(case.truth, "sample_bounds", {}).get(key)
-        if per is not None and len(per) == len(t):
-            b.plot(t, per, color="#1a7f37", lw=1.0, ls=":", label="bound at each t")
-        elif bound:
-            b.axhline(bound, color="#1a7f37", lw=1.0, ls=":", label=f"bound {bound:.2g}")
-        b.set_xlabel("t (s)")
-        b.set_ylabel("error")
-        b.legend(frameon=False, fontsize=7.5)
-        fig.subplots_adjust(left=0.09, right=0.985, bottom=0.17, top=0.96, wspace=0.3)
-        return _svg(fig)
+    a = Panel(xlabel="t (s)", ylabel=LABELS.get(key, key).format(c="xyz"[comp] if comp is not None else ""))
+    if got.ndim == 2 and comp is None:
+        for j in range(got.shape[1]):
+            a.lines.append(Line(want[:, j], t, color=f"C{j}", width=1.6, alpha=0.45))
+            a.lines.append(Line(got[:, j], t, color=f"C{j}", width=1.0, style="--", label=f"yours, {'xyz'[j]}"))
+    else:
+        g = got[:, comp] if comp is not None else got
+        w = want[:, comp] if comp is not None else want
+        a.lines.append(Line(w, t, color="#555", width=2.2, alpha=0.5, label="truth"))
+        a.lines.append(Line(g, t, color="C0", width=1.1, style="--", label="yours"))
+    err = np.abs(got - want) if got.ndim == 1 else np.linalg.norm(got - want, axis=1)
+    name = key.replace("_", " ")
+    positive = err[1:] > 0  # the initial state is exact: leave it out of a log axis
+    b = Panel(xlabel="t (s)", ylabel="error", log_y=bool(positive.any() and positive.all()))
+    if b.log_y:
+        b.lines.append(Line(err[1:], t[1:], color="C3", width=1.1, label=f"|yours − truth| ({name})"))
+    else:
+        b.lines.append(Line(err, t, color="C3", width=1.1, label=f"|yours − truth| ({name})"))
+    per = getattr(case.truth, "sample_bounds", {}).get(key)
+    if per is not None and len(per) == len(t):
+        per = np.asarray(per, dtype=float)
+        b.lines.append(Line(per[1:] if b.log_y else per, t[1:] if b.log_y else t, color="#1a7f37", width=1.0,
+                            style=":", label="bound at each t"))
+    elif bound:
+        b.lines.append(Line(bound, color="#1a7f37", width=1.0, style=":", label=f"bound {bound:.2g}", at="h"))
+    return figure([a, b], uid=case.spec.name)
 
 
 def events_svg(case: PlannedCase, traj: dict[str, Any]) -> str | None:
@@ -149,24 +128,15 @@ def events_svg(case: PlannedCase, traj: dict[str, Any]) -> str | None:
         y = y[:, plot.index] if plot.index is not None else y
     except (KeyError, TypeError, ValueError, IndexError):
         return None
-    import matplotlib
-    from matplotlib.figure import Figure
-
     t = case.request.sample_times()
-    if len(y) != len(t):
+    if y.ndim != 1 or len(y) != len(t):
         return None
-    with matplotlib.rc_context(_RC):
-        fig = Figure(figsize=(7.2, 2.5), dpi=72)
-        a = fig.subplots(1, 1)
-        a.plot(t, y, color="C0", lw=1.1, label=f"yours: {plot.label}")
-        for i, h in enumerate(case.truth.values.get(plot.hlines, []) if plot.hlines else []):
-            a.axhline(h, color="#1a7f37", lw=0.8, ls=":",
-                      label=f"true {plot.hlines.replace('_', ' ')}" if i == 0 else None)
-        for i, ti in enumerate(case.truth.values.get(plot.vlines, []) if plot.vlines else []):
-            a.axvline(ti, color="#b42318", lw=0.8, ls=":",
-                      label=f"true {plot.vlines.replace('_', ' ')}" if i == 0 else None)
-        a.set_xlabel("t (s)")
-        a.set_ylabel(plot.label)
-        a.legend(frameon=False, fontsize=7.5, loc="upper right")
-        fig.subplots_adjust(left=0.09, right=0.985, bottom=0.17, top=0.96)
-        return _svg(fig)
+    a = Panel(xlabel="t (s)", ylabel=plot.label)
+    a.lines.append(Line(y, t, color="C0", width=1.1, label=f"yours: {plot.label}"))
+    for i, h in enumerate(case.truth.values.get(plot.hlines, []) if plot.hlines else []):
+        a.lines.append(Line(float(h), color="#1a7f37", width=0.8, style=":", at="h",
+                            label=f"true {plot.hlines.replace('_', ' ')}" if i == 0 else None))
+    for i, ti in enumerate(case.truth.values.get(plot.vlines, []) if plot.vlines else []):
+        a.lines.append(Line(float(ti), color="#b42318", width=0.8, style=":", at="v",
+                            label=f"true {plot.vlines.replace('_', ' ')}" if i == 0 else None))
+    return figure([a], uid=case.spec.name)

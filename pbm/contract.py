@@ -9,6 +9,7 @@ it is a failed run whose reason names the key, never a pass.
 from __future__ import annotations
 
 import math
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -52,6 +53,29 @@ def _first_nonfinite(x: Any, path: str) -> str | None:
     return None
 
 
+def _numeric_array(x: Any) -> np.ndarray | None:
+    """``x`` as an array when it is a rectangular nest of numbers (no bools), else None.
+
+    The fast path of the check (numpy in C rather than a walk in Python: a trajectory holds thousands of
+    numbers and every result is checked); None sends the caller to the exact walk, which also words the
+    error.  ``np.asarray`` would read ``true`` in a list of numbers as 1, so the leaves' types are looked at.
+    """
+    if isinstance(x, np.ndarray):
+        return x if x.dtype.kind in "fiu" else None
+    if not isinstance(x, (list, tuple)):
+        return None
+    try:
+        arr = np.asarray(x)
+    except (ValueError, TypeError, OverflowError):
+        return None
+    if arr.dtype.kind not in "fiu":
+        return None
+    flat: Any = x
+    for _ in range(arr.ndim - 1):
+        flat = chain.from_iterable(flat)
+    return None if bool in set(map(type, flat)) else arr
+
+
 def _size(d: int | str, sizes: dict[str, int]) -> tuple[int | str, bool]:
     """(concrete size, at_most) of one declared dimension."""
     if isinstance(d, int):
@@ -75,7 +99,8 @@ def describe(shape: Shape, sizes: dict[str, int]) -> str:
 
 def check_output(name: str, value: Any, shape: Shape, sizes: dict[str, int]) -> None:
     """Raise ContractError unless ``value`` has ``shape`` and holds finite numbers."""
-    got = _shape_of(value)
+    arr = _numeric_array(value)
+    got = arr.shape if arr is not None else _shape_of(value)
     want = [_size(d, sizes) for d in shape.dims]
     ok = got is not None and len(got) == len(want) and all(
         (g <= w if at_most else g == w) for g, (w, at_most) in zip(got, want))
@@ -84,7 +109,11 @@ def check_output(name: str, value: Any, shape: Shape, sizes: dict[str, int]) -> 
         if isinstance(value, (list, tuple, np.ndarray)) and got is not None and got:
             kind = f"{got[0]} items" if len(got) == 1 else f"shape {' × '.join(map(str, got))}"
         raise ContractError(f"{name} must be {describe(shape, sizes)} ({shape.unit}), got {kind}")
-    bad = _first_nonfinite(value, name)
+    if arr is not None:
+        finite = np.isfinite(arr)
+        bad = None if finite.all() else name + "".join(f"[{i}]" for i in np.argwhere(~finite)[0])
+    else:
+        bad = _first_nonfinite(value, name)
     if bad:
         shown = value if not isinstance(value, (list, tuple, np.ndarray)) else "NaN or inf"
         raise ContractError(f"{bad} is not a finite number ({shown})")
