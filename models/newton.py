@@ -19,26 +19,59 @@ from .common import NAN, isnan, list_err, positive
 VEC3 = (3,)
 
 
+#: the unit roundoff of a double, 2^-53
+U = 2.0**-53
+
+
+def gamma(n: int) -> float:
+    """Higham's γₙ = n·u / (1 − n·u): a computation of n roundings has relative error at most γₙ."""
+    return n * U / (1 - n * U)
+
+
 def newton_truth(req: Request) -> Truth:
-    """Exact rational arithmetic for f_net, a, G, τ = Σ r × f and H = Σ r × m v."""
+    """Exact rational arithmetic for f_net, a, G, τ = Σ r × f and H = Σ r × m v, and the bound a double
+    implementation meets (:func:`newton_tolerance`)."""
     p = req.params
     F = lambda x: Fraction(str(x))
 
-    def cross(r, f):
-        return [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]]
+    def cross_terms(r, f):
+        """The two products of each component of r × f (their difference is the component)."""
+        return [(r[1] * f[2], r[2] * f[1]), (r[2] * f[0], r[0] * f[2]), (r[0] * f[1], r[1] * f[0])]
 
     forces = [[F(c) for c in f] for f in p["forces"]]
-    net = [sum(f[i] for f in forces) for i in range(3)]
     m = F(p["mass"])
-    tq = [sum(cross([F(c) for c in r], f)[i] for r, f in zip(p["application_points"], forces)) for i in range(3)]
-    H = [sum(cross([F(c) for c in r], [F(mm) * F(c) for c in v])[i]
-             for r, mm, v in zip(p["particle_positions"], p["particle_masses"], p["particle_velocities"]))
-         for i in range(3)]
+    tq_terms = [cross_terms([F(c) for c in r], f) for r, f in zip(p["application_points"], forces)]
+    h_terms = [cross_terms([F(c) for c in r], [F(mm) * F(c) for c in v])
+               for r, mm, v in zip(p["particle_positions"], p["particle_masses"], p["particle_velocities"])]
+    net = [sum(f[i] for f in forces) for i in range(3)]
+    tq = [sum(t[i][0] - t[i][1] for t in tq_terms) for i in range(3)]
+    H = [sum(t[i][0] - t[i][1] for t in h_terms) for i in range(3)]
+    # Σ|terms| of each component, and how many roundings a double implementation makes on the way
+    k_f, k_p = len(forces), len(h_terms)
+    sizes = ([(sum(abs(f[i]) for f in forces), k_f + 1) for i in range(3)]  # Σ f: the inputs, the k − 1 sums
+             + [(sum(abs(f[i]) for f in forces) / m, k_f + 3) for i in range(3)]  # / m: and m, the quotient
+             + [(m * abs(F(c)), 3) for c in p["velocity"]]  # m·v: two inputs, one product
+             + [(sum(abs(a) + abs(b) for a, b in (t[i] for t in tq_terms)), 2 * k_f + 2) for i in range(3)]
+             + [(sum(abs(a) + abs(b) for a, b in (t[i] for t in h_terms)), 2 * k_p + 4) for i in range(3)])
     as_float = lambda xs: [float(x) for x in xs]
     return Truth(values={"net_force": as_float(net), "acceleration": as_float([x / m for x in net]),
                          "linear_momentum": as_float([m * F(c) for c in p["velocity"]]),
                          "torque": as_float(tq), "angular_momentum": as_float(H)},
-                 tolerances={"newton_error_max": Tolerance(1e-12, "sums and cross products of O(1) numbers: ulps")})
+                 tolerances={"newton_error_max": newton_tolerance([(float(s), n) for s, n in sizes])})
+
+
+def newton_tolerance(sizes: list[tuple[float, int]]) -> Tolerance:
+    """max over the components of 2·(γₙ + u)·Σ|terms| (N, m/s², kg·m/s, N·m, kg·m²/s: the metric is the
+    largest absolute error over them).
+
+    Higham's bound for a sum of products computed in double in any order: |fl(Σ tᵢ) − Σ tᵢ| ≤ γₙ·Σ|tᵢ|,
+    n the roundings on the longest path (each input's decimal-to-double conversion, the products, the sums);
+    u for the truth's own rounding to double; twice that for an implementation that forms its products
+    another way (m·(r × v) against r × (m·v)).
+    """
+    bound = max((2 * (gamma(n) + U) * s for s, n in sizes), default=0.0)
+    return Tolerance(bound, "sums and cross products in double: 2(γₙ + u)·Σ|terms| per component (Higham's bound,"
+                            " any order of summation), the largest over the components")
 
 
 def _newton_error(i) -> float:

@@ -43,8 +43,26 @@ def dilation_truth(req: Request) -> Truth:
         values = {"dilated_interval": float(dt * gamma), "dilation_excess": float(dt * gm1)}
     return Truth(values=values,
                  tolerances={"dilation_ulps": Tolerance(4, "γ via (1 − β)(1 + β): a few roundings, a few ulps"),
-                             "dilation_excess_rel_error": Tolerance(
-                                 1e-14, "Δt·β²/(s(1 + s)) has no cancellation: relative error of a few ulps")})
+                             "dilation_excess_rel_error": excess_tolerance(float(p["interval"]),
+                                                                           values["dilation_excess"])})
+
+
+#: the spacing of doubles below 2^-1022 (the subnormals): every number there is a multiple of it
+SUBNORMAL_ULP = 2.0**-1074
+
+
+def excess_tolerance(interval_s: float, excess_s: float) -> Tolerance:
+    """The bound on Δt_e − Δt's relative error: a few ulps, 1e-14, while β² is a normal double; below
+    v ≈ 4.5e-146 m/s β² = v²/c² is subnormal, held to a multiple of 2^-1074 only (fewer significant bits
+    the smaller it is), so the bound adds 4 of those ulps, carried to the result by at most (1 + Δt)
+    (Δt·β²/(s(1 + s)) with s ≈ 1), relative to the excess."""
+    floor = 4 * (1 + abs(interval_s)) * SUBNORMAL_ULP
+    bound = 1e-14 + (floor / excess_s if excess_s else 0.0)
+    why = "Δt·β²/(s(1 + s)) has no cancellation: relative error of a few ulps"
+    if excess_s and floor / excess_s > 1e-16:
+        why += (f"; here β² is subnormal (multiples of 2^-1074 only): plus 4·(1 + Δt)·2^-1074 = {floor:.3g} s,"
+                " relative to the excess")
+    return Tolerance(bound, why)
 
 
 def naive_interval(interval_s: float, v_m_s: float) -> float:

@@ -465,3 +465,74 @@ def test_values_no_truth_holds_for_are_refused_in_one_line(scenario, overrides, 
     with pytest.raises(ScenarioError, match=message) as exc:
         catalog.get(scenario).request(overrides=overrides)
     assert "\n" not in str(exc.value)
+
+
+def _newton_in_double(p: dict, rng: np.random.Generator) -> dict:
+    """f_net, a, G, τ, H in double, each sum in a random order and H's products formed either way."""
+    def total(terms):
+        terms = list(terms)
+        rng.shuffle(terms)
+        out = 0.0
+        for t in terms:
+            out += t
+        return out
+
+    def cross(r, f):
+        return [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]]
+
+    m = p["mass"]
+    net = [total(f[i] for f in p["forces"]) for i in range(3)]
+    taus = [cross(r, f) for r, f in zip(p["application_points"], p["forces"])]
+    if rng.random() < 0.5:
+        hs = [cross(r, [mm * c for c in v]) for r, mm, v in zip(p["particle_positions"], p["particle_masses"],
+                                                                   p["particle_velocities"])]
+    else:
+        hs = [[mm * c for c in cross(r, v)] for r, mm, v in zip(p["particle_positions"], p["particle_masses"],
+                                                                 p["particle_velocities"])]
+    return {"net_force": net, "acceleration": [x / m for x in net], "linear_momentum": [m * c for c in p["velocity"]],
+            "torque": [total(t[i] for t in taus) for i in range(3)],
+            "angular_momentum": [total(h[i] for h in hs) for i in range(3)]}
+
+
+def test_newton_bound_holds_for_double_arithmetic_in_any_order_and_is_tight():
+    """Higham's bound against the computation it bounds: random inputs over [-100, 100] (nine decimals, as
+    the scenario's), random summation orders, H's products formed both ways; the bound is never exceeded
+    and double arithmetic comes within three decades of it (not a blanket allowance)."""
+    rng = np.random.default_rng(7)
+    defaults = catalog.get("newton_second_law").request().params
+    k, n = len(defaults["forces"]), len(defaults["particle_masses"])  # the scenario's lists keep their length
+    worst = 0.0
+    for _ in range(300):
+        vec = lambda: [round(float(x), 9) for x in rng.uniform(-100, 100, 3)]
+        p = {"mass": round(float(rng.uniform(0.1, 100)), 9), "velocity": vec(), "forces": [vec() for _ in range(k)],
+             "application_points": [vec() for _ in range(k)], "particle_positions": [vec() for _ in range(n)],
+             "particle_masses": [round(float(rng.uniform(0.1, 100)), 9) for _ in range(n)],
+             "particle_velocities": [vec() for _ in range(n)]}
+        req = catalog.get("newton_second_law").request(overrides=p)
+        tr = compute_truth("newton", req)
+        bound = tr.tolerances["newton_error_max"].bound
+        got = _newton_in_double(p, rng)
+        err = max(abs(g - w) for key in tr.values for g, w in zip(got[key], tr.values[key]))
+        assert err <= bound, (err, bound, p)
+        worst = max(worst, err / bound)
+    assert worst > 1e-3  # the bound is within three decades of what double arithmetic really does
+
+
+def test_the_dilation_excess_floor_covers_subnormal_squares():
+    """Below v ≈ 4.5e-146 m/s β² is subnormal: the excess computed in double (β² first, or v²/c²) stays
+    within the tolerance on speeds down to where β² underflows to 0, and the floor adds nothing above."""
+    from models.time_dilation import C_M_S
+
+    for v in np.geomspace(1e-165, 1e-140, 400):
+        for interval in (1e-3, 1.0, 7.5, 1e4):
+            req = catalog.get("time_dilation").request(overrides={"v": float(v), "interval": interval})
+            tr = compute_truth("dilation", req)
+            want, bound = tr.values["dilation_excess"], tr.tolerances["dilation_excess_rel_error"].bound
+            c = float(C_M_S)
+            for b2 in ((v / c) ** 2, v * v / (c * c)):
+                s = math.sqrt(1 - b2)
+                got = interval * b2 / (s * (1 + s))
+                err = abs(got - want) / want if want else abs(got)
+                assert err <= bound, (v, interval, got, want, bound)
+    req = catalog.get("time_dilation").request(overrides={"v": 1e5})
+    assert compute_truth("dilation", req).tolerances["dilation_excess_rel_error"].bound == 1e-14

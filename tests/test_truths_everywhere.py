@@ -28,9 +28,9 @@ sensible finite bound (:data:`OPEN`) — |x| ≤ 100 in SI units, a positive qua
    general ODE truth) are compared with a solve_ivp solution written here (Radau or LSODA, rtol 1e-10),
    to the tolerance derived in :func:`solver_tolerance`.
 
-Two tolerances outside these models do not hold over their documented range yet (:data:`KNOWN`): the
-property test holds every other check of those models, and ``test_known_tolerance_defects`` shows each on
-a documented request (strict xfail).  Hypothesis is derandomized (the same draws every run) and keeps no
+Two tolerances this test once found wrong are held on the draws that showed them (:data:`FOUND`):
+newton's, an absolute 1e-12 that did not scale with its inputs, and the dilation excess's relative 1e-14
+where β² is subnormal.  Hypothesis is derandomized (the same draws every run) and keeps no
 example database; ``pytest --hypothesis-show-statistics -p no:xdist`` shows which truth judged the draws.
 """
 
@@ -215,12 +215,11 @@ def _record(sc: catalog.Scenario, dt: float | None, ov: dict, T: float | None) -
 
 
 #: tolerances that do not hold over their model's documented range yet (not this test's models to fix):
-#: model → (the metric, why, a documented request it fails on).  The property test holds every other
-#: check of those models; test_known_tolerance_defects shows each failing (strict: a fix shows as XPASS).
-KNOWN: dict[str, tuple[str, str, str, dict[str, Any]]] = {
-    "newton": ("newton_error_max", ("models/newton.py: the tolerance is an absolute 1e-12 ('sums and cross products"
-               " of O(1) numbers'), but inputs up to 100 make τ and H of order 1e5, whose rounding is 1e-11 (here the"
-               " reference misses by 8.7e-11): it must scale with the terms' size"), "newton_second_law",
+#: draws on which a tolerance once failed, and why it was wrong (the fixes are in the models' modules)
+FOUND: dict[str, tuple[str, str, str, dict[str, Any]]] = {
+    "newton": ("newton_error_max", ("an absolute 1e-12 ('sums and cross products of O(1) numbers'), but inputs up to"
+               " 100 make τ and H of order 1e5, whose rounding is 1e-11 (the reference was 8.7e-11 off): now"
+               " Higham's bound on the terms' sizes"), "newton_second_law",
                {"forces": [[99.123456789, -70.876543211, 53.123456789], [-86.876543211, 64.123456789, -90.876543211],
                            [77.123456789, 58.123456789, -65.876543211]],
                 "application_points": [[-97.876543211, 67.123456789, -72.876543211],
@@ -234,10 +233,10 @@ KNOWN: dict[str, tuple[str, str, str, dict[str, Any]]] = {
                                         [92.123456789, -62.876543211, 81.123456789],
                                         [-74.876543211, 98.123456789, -86.876543211]],
                 "mass": 3.0, "velocity": [0.1, 0.2, 0.3]}),
-    "time_dilation": ("dilation_excess_rel_error", ("models/time_dilation.py: Δt_e − Δt = Δt·β²/(s(1 + s)) is held"
-                      " to a relative 1e-14, but below v ≈ 4.5e-146 m/s it is subnormal (v = 1.317e-152 m/s:"
-                      " 9.63e-322 s, a few significant bits) and the reference is 0.5 % off: the bound needs a floor"
-                      " of a few ulps of the smallest subnormal, or the range a minimum speed"), "time_dilation",
+    "time_dilation": ("dilation_excess_rel_error", ("Δt_e − Δt = Δt·β²/(s(1 + s)) was held to a relative 1e-14,"
+                      " but below v ≈ 4.5e-146 m/s it is subnormal (v = 1.317e-152 m/s: 9.63e-322 s, a few"
+                      " significant bits) and the reference is 0.5 % off: now a floor of 4 subnormal ulps"),
+                      "time_dilation",
                       {"v": 1.317007436277465e-152}),
 }
 
@@ -266,15 +265,13 @@ def test_every_draw_gives_a_record_and_the_reference_passes_its_truth(name, data
     event(_label(rec.get("truth_notes") or []))
     if sc.model == "bouncing_ball":
         event(f"{len(rec['truth']['impact_times'])} impacts and {len(rec['truth']['apex_heights'])} apexes listed")
-    known = KNOWN.get(sc.model, (None,))[0]
-    failed = [(c["metric"], c["value"], c["bound"]) for c in rec["checks"] if not c["passed"] and c["metric"] != known]
+    failed = [(c["metric"], c["value"], c["bound"]) for c in rec["checks"] if not c["passed"]]
     assert rec["checks"] and not failed, (failed, ov, dt, T, rec.get("truth_notes"))
 
 
-@pytest.mark.parametrize("model", [pytest.param(m, marks=pytest.mark.xfail(reason=KNOWN[m][1], strict=True))
-                                   for m in sorted(KNOWN)])
-def test_known_tolerance_defects(model):
-    metric, _why, scenario, ov = KNOWN[model]
+@pytest.mark.parametrize("model", sorted(FOUND))
+def test_the_tolerances_once_found_wrong_hold(model):
+    metric, _why, scenario, ov = FOUND[model]
     rec = run_case(scenario, "reference", overrides=ov, trajectories=False)
     assert rec["status"] == "ok"
     assert next(c for c in rec["checks"] if c["metric"] == metric)["passed"]
