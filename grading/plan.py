@@ -9,7 +9,7 @@ known mistakes that would show on it.  The plan is plain picklable data, sent to
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -78,6 +78,10 @@ def _case(spec: CaseSpec, engines: dict[str, Implementation]) -> PlannedCase:
             engines[scheme.implementation] = registry.get(scheme.implementation)
         ref = engines[scheme.implementation].run(request)
         references[scheme.name] = {"values": to_jsonable(ref.values), "trajectory": to_jsonable(ref.trajectory)}
+        for param, rounded in single_precision_requests(request):
+            ref = engines[scheme.implementation].run(rounded)
+            references[f"{scheme.name}{FLOAT32}{param}"] = {"values": to_jsonable(ref.values),
+                                                           "trajectory": to_jsonable(ref.trajectory)}
     reference = references[model.schemes[0].name]
     label = sc.name.replace("_", " ")
     case = PlannedCase(spec=spec, model=sc.model, label=label, title=spec.title or sc.title, checks=sc.checks,
@@ -92,6 +96,21 @@ def _case(spec: CaseSpec, engines: dict[str, Implementation]) -> PlannedCase:
         case.half_request = half
         case.half_truth = compute_truth(sc.truth, half)
     return case
+
+
+#: the key of a scheme's answer with a course float rounded: "semi_implicit_euler|float32:kd"
+FLOAT32 = "|float32:"
+
+
+def single_precision_requests(request: Request) -> list[tuple[str, Request]]:
+    """(param, the request with it rounded to float32) for each of the model's ``course_floats`` whose
+    value float32 does not hold exactly (where it does, the scheme's own answer is the same)."""
+    out = []
+    for param in registry.model(request.model).course_floats:
+        x = request.params.get(param)
+        if isinstance(x, (int, float)) and not isinstance(x, bool) and float(np.float32(x)) != float(x):
+            out.append((param, replace(request, params={**request.params, param: float(np.float32(x))})))
+    return out
 
 
 def _public(sc: catalog.Scenario) -> dict[str, Any]:

@@ -27,7 +27,7 @@ from pbm import scenario as catalog
 from pbm.protocol import Result, Unsupported
 
 from . import constants, diagnosis, signature
-from .plan import PlannedCase
+from .plan import FLOAT32, PlannedCase
 
 
 def credit(value: float, bound: float, multiple: float) -> float:
@@ -112,6 +112,21 @@ def fidelity(case: PlannedCase, result: Result) -> dict[str, Any]:
                     "message": f"matches {scheme.label} (the {scheme.implementation} implementation at dt = {dt:g} s)"
                                f" to round-off: largest difference {cmp['diff']:.2g} (allowed {cmp['bound']:.2g})",
                     "hidden_message": f"matches {scheme.label} at this case's dt to round-off"}
+    floats = registry.model(case.model).course_floats
+    for key, ref in refs.items():  # the course's own single-precision constants: the same scheme
+        name, _, param = key.partition(FLOAT32)
+        scheme = next((s for s in schemes if s.name == name), None)
+        if not param or scheme is None:
+            continue
+        cmp = _compare(case, result, ref)
+        if cmp["where"] is None:
+            note = (f"{param} in single precision, as {floats.get(param, 'the course declares it')}: a float keeps 7"
+                    " digits of the request's value; a double keeps them all")
+            return {"passed": True, "diff": cmp["diff"], "bound": cmp["bound"], "scheme": scheme.name,
+                    "message": f"matches {scheme.label} with {note} (the {scheme.implementation} implementation at"
+                               f" dt = {dt:g} s, {param} rounded to float32) to round-off: largest difference"
+                               f" {cmp['diff']:.2g} (allowed {cmp['bound']:.2g})",
+                    "hidden_message": f"matches {scheme.label} at this case's dt to round-off, with {note}"}
     scheme, cmp = tried[0]
     if len(tried) == 1:
         message = (f"differs from {scheme.label} at the same dt = {dt:g} s (the {scheme.implementation}"

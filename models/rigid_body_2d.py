@@ -703,6 +703,7 @@ class RigidBody2D(ModelSpec):
     schemes = (Scheme("semi_implicit_euler", "the slides' semi-implicit Euler (CHovercraft::simulate, §1.6)"),)
     fidelity = (("final_position", "final_velocity", "final_angle", "final_angular_velocity"),
                 ("position", "velocity", "angle", "angular_velocity"))
+    course_floats = {"kd": "the course's CHovercraft declares k_d (float k_d)"}
     signature = Signature(("position", "velocity", "angle", "angular_velocity"), scheme_predictions)
     mistakes = MISTAKES
     hard_cases = {"stiff_drag": stiff_drag}

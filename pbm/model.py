@@ -244,6 +244,10 @@ class ModelSpec:
     plot: ClassVar[Plot | None] = None
     schemes: ClassVar[tuple[Scheme, ...]] = (Scheme("reference", "the reference implementation"),)
     fidelity: ClassVar[tuple[tuple[str, ...], tuple[str, ...]]] = ((), ())  # value keys, series keys
+    #: scalar parameters the course's own classes keep in single precision (param → where), e.g.
+    #: CHovercraft's ``float k_d``: fidelity also accepts each lecture scheme with that parameter rounded to
+    #: float32 (a 7-digit constant is not another scheme), and says so
+    course_floats: ClassVar[dict[str, str]] = {}
     signature: ClassVar[Signature | None] = None
     mistakes: ClassVar[tuple[Mistake, ...]] = ()
     hard_cases: ClassVar[dict[str, HardCaseFn]] = {}
@@ -360,4 +364,7 @@ def problems(spec: ModelSpec) -> list[str]:
     for k in (*spec.fidelity[0], *spec.fidelity[1]):
         if k not in keys:
             out.append(f"model {name}: fidelity key {k!r} is not an output")
+    for k in spec.course_floats:
+        if k not in spec.params:
+            out.append(f"model {name}: course_floats names {k!r}, which is not a parameter")
     return out

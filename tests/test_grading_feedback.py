@@ -21,6 +21,7 @@ from test_grading_support import EXAMPLES, FLAWED, by_case, default_plan, graded
 from grading import constants, diagnosis, signature
 from grading.feedback import render
 from grading.gradescope import results_json
+from grading.plan import FLOAT32
 from grading.submission import SubmissionEngine
 from models.rigid_body_2d import on_at
 from pbm import registry
@@ -64,10 +65,6 @@ FLAWS = {
     # e = 0.9: only a bounce with another e (the hidden one)
     "hardcoded_e": (lambda c: c.model == "bouncing_ball" and c.request.params["restitution"] != 0.9,
                     "constant:restitution"),
-    # float k_d: only where kd is not a float32 number (0.3; 0.5 is exact)
-    "single_precision_kd": (lambda c: c.model == "rigid_body_2d"
-                            and float(np.float32(c.request.params["kd"])) != c.request.params["kd"],
-                            "single_precision_kd"),
     # τ from 0: only where an applied torque is given
     "ignored_torque": (lambda c: c.model == "rigid_body_2d" and c.request.params["applied_torque"] != 0,
                        "applied_torque_ignored"),
@@ -143,11 +140,37 @@ def test_constants_are_named_with_the_value_read_back_and_the_requests():
     assert "0.8" not in json.dumps(e["mistake"]) and "estimate" not in json.dumps(e["constants"])
 
 
-def test_the_single_precision_constant_is_named_as_such():
-    c = by_case(graded("tests/fixtures/flawed/single_precision_kd"))["hovercraft_straight_hidden"]
-    assert c["accuracy"]["points"] == c["accuracy"]["max"] and c["fidelity"]["points"] == 0  # 1e-8 ≪ O(dt)
-    assert "single precision" in c["mistake"]["message"] and "use double" in c["mistake"]["message"]
-    assert "not the lecture's semi-implicit Euler" not in json.dumps(c)
+def test_the_courses_float_kd_is_the_lecture_scheme_and_is_named():
+    """CHovercraft declares ``float k_d``: the course's own code, fed the request's kd, keeps it in single
+    precision.  That is the lecture's scheme with a 7-digit constant (1e-8 relative, far below any scheme's
+    O(dt) difference), so it loses nothing; the fidelity message says which constant and why."""
+    report = graded("tests/fixtures/flawed/single_precision_kd")
+    ok = by_case(correct())
+    assert all(c["score"] == pytest.approx(ok[c["name"]]["score"], abs=TOL) for c in report["cases"])
+    rounded = [c for c in of("rigid_body_2d") if float(np.float32(c.request.params["kd"])) != c.request.params["kd"]]
+    assert rounded  # the default rubric has a kd that float32 does not hold
+    for case in rounded:
+        fid = by_case(report)[case.spec.name]["fidelity"]
+        text = fid["message"] if not case.spec.hidden else fid.get("hidden_message", fid["message"])
+        assert fid["passed"] and "kd in single precision" in text and "CHovercraft" in text, text
+
+
+def test_a_single_precision_constant_the_course_keeps_in_double_still_differs():
+    """Only the course's own floats are accepted: the mass rounded to float32 is not the lecture's answer."""
+    from grading.scoring import fidelity
+
+    case = next(c for c in of("rigid_body_2d") if c.spec.name == "hovercraft_turn")
+    m = case.request.params["mass"]
+    m32 = 1.1 if float(np.float32(m)) == m else float(np.float32(m))  # some mass float32 does not hold
+    assert "mass" not in registry.model("rigid_body_2d").course_floats
+    import dataclasses
+
+    for params, passes in (({**case.request.params, "kd": float(np.float32(case.request.params["kd"]))}, True),
+                           ({**case.request.params, "mass": m32}, False)):
+        res = registry.get("reference").run(dataclasses.replace(case.request, params=params))
+        if passes and params["kd"] == case.request.params["kd"]:
+            continue  # kd is exact in float32 here: nothing to accept
+        assert fidelity(case, res)["passed"] is passes
 
 
 def test_the_signature_does_not_name_a_closest_integrator_once_a_cause_is_known():
@@ -166,7 +189,9 @@ def test_the_lecture_schemes_answers_name_no_constant_and_no_mistake():
             result = Result("ref", "ref", ref["values"], ref["trajectory"])
             off = [c for c in constants.estimates(case, result) if c.differs]
             assert not off, (case.spec.name, name, off)
-            assert diagnosis.match(ref["values"], case.mistakes) is None, (case.spec.name, name)
+            found = diagnosis.match(ref["values"], case.mistakes)
+            _, _, param = name.partition(FLOAT32)  # a course float rounded: only its own advice may match
+            assert found is None or found["name"] == f"single_precision_{param}", (case.spec.name, name)
     assert any(constants.estimates(c, Result("r", "r", c.reference["values"], c.reference["trajectory"]))
                for c in cases() if c.model == "rigid_body_2d")  # the estimates are made, not skipped
 

@@ -206,7 +206,9 @@ def test_a_hang_times_out_that_case_only():
     report = graded("tests/fixtures/flawed/hang")
     assert_losses(report, {n: everything(c) for n, c in cases_of(model="light_clock").items()})
     msg = by_case(report)["light_clock"]["message"]
-    assert msg.startswith("timed out") and "2 s" in msg
+    # a busy loop meets the 2 s wall-clock limit and the 2 s CPU limit together: which one the grader sees
+    # first depends on the machine's load (CPU time lags the wall clock on a busy machine), and both are right
+    assert msg.startswith(("timed out", "exceeded the CPU time limit")) and "2 s" in msg, msg
 
 
 def test_a_crash_loses_its_cases_and_a_fresh_child_answers_the_rest():
