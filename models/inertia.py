@@ -137,10 +137,18 @@ class Inertia(ModelSpec):
         Mistake("shell_as_sphere", "your spherical shell uses 2/5·m·r², the solid sphere's moment;"
                 " a thin shell has 2/3·m·r²",
                 _for_shape("shell", lambda p: [2 / 5 * p["mass"] * p["radius"] ** 2] * 3)),
-        Mistake("disc_as_ring", "your disc uses m·r², the ring's moment; a uniform disc has ½·m·r²",
-                _for_shape("disc", lambda p: [0.0, 0.0, p["mass"] * p["radius"] ** 2])),
-        Mistake("ring_as_disc", "your ring uses ½·m·r², the disc's moment; a thin ring has m·r²",
-                _for_shape("ring", lambda p: [0.0, 0.0, p["mass"] * p["radius"] ** 2 / 2])),
+        Mistake("disc_as_ring", "your disc uses the ring's moments (m·r² about its axis, ½·m·r² in its plane); a"
+                " uniform disc has ½·m·r² and ¼·m·r²",
+                _for_shape("disc", lambda p: inertia_closed_form("ring", p["mass"], p))),
+        Mistake("ring_as_disc", "your ring uses the disc's moments (½·m·r² about its axis, ¼·m·r² in its plane);"
+                " a thin ring has m·r² and ½·m·r²",
+                _for_shape("ring", lambda p: inertia_closed_form("disc", p["mass"], p))),
+        *(Mistake(f"{shape}_in_plane_zero", f"your {shape}'s moments about the axes in its plane are 0: a lamina"
+                  " in the x–y plane has I_xx = ∫y² dm and I_yy = ∫x² dm, which add up to I_zz (the perpendicular"
+                  " axes theorem" + (": I_xx = I_yy = I_zz/2 for a disc or a ring)" if shape != "rectangle" else
+                                     ": m·b²/12 and m·a²/12 for an a × b rectangle)"),
+                  _for_shape(shape, lambda p, shape=shape: [0.0, 0.0, inertia_closed_form(shape, p["mass"], p)[2]]))
+          for shape in ("disc", "ring", "rectangle")),
         Mistake("rod_about_end", "your rod uses 1/3·m·l², the moment about its end; about the centre it"
                 " is 1/12·m·l²", _for_shape("rod", lambda p: [p["mass"] * p["length"] ** 2 / 3] * 2 + [0.0])),
     )

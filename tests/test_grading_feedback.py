@@ -356,3 +356,20 @@ def test_a_missing_package_is_told_the_standard_library_rule(tmp_path):
     assert isinstance(out, Exception)
     message = str(out)
     assert "No module named 'numpy'" in message and "standard library only" in message and "\n" not in message
+
+
+def test_every_predicted_mistake_is_recognised_as_itself():
+    """A program that makes exactly one known mistake is named by it: each mistake's answer on each case
+    matches that mistake first, unless an earlier one gives the same answer on that case (at v = 1 m/s the
+    naive and the inverted dilation both round to Δt: nothing tells them apart), and the answer differs from
+    the correct one (else the mistake would not be listed)."""
+    seen = set()
+    for case in cases():
+        for m in case.mistakes:
+            found = diagnosis.match(m["values"], case.mistakes)
+            assert found is not None, (case.spec.name, m["name"])
+            same = found["name"] == m["name"] or diagnosis.match(found["values"], [m]) is not None
+            assert same, (case.spec.name, m["name"], found["name"])
+            assert diagnosis.match(m["values"], [{"name": "correct", "values": case.reference["values"]}]) is None
+            seen.add(m["name"])
+    assert {"disc_as_ring", "ring_as_disc", "disc_in_plane_zero", "rectangle_in_plane_zero"} <= seen
