@@ -108,7 +108,7 @@ def _explicit_bounce(req: Request) -> dict:
 
 def slides_bounce(req: Request, reflect: bool = True, twice: bool = False, params: dict | None = None) -> dict:
     """The slides' semi-implicit Euler with ``CParticle::simulate``'s bounce (values only), as the protocol
-    records apexes and impacts; ``reflect=False`` leaves y below the ground at an impact (only vy is
+    records apexes and impacts (the reference's rules, "lying on the ground" included); ``reflect=False`` leaves y below the ground at an impact (only vy is
     turned), ``twice`` scales the rebound by e a second time, ``params`` replace the request's."""
     p, dt = params or req.params, req.dt
     x, v = [float(c) for c in p["x0"]], [float(c) for c in p["v0"]]
@@ -116,9 +116,10 @@ def slides_bounce(req: Request, reflect: bool = True, twice: bool = False, param
     apexes, impacts = [], []
     top, prev_vy = x[1], v[1]
     for k in range(1, req.steps + 1):
+        lying = x[1] <= 0 and v[1] == 0  # the protocol's rule: a flip of a ball lying on the ground is no impact
         v = [v[0] + g[0] * dt, v[1] + g[1] * dt, v[2] + g[2] * dt]
         x = [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt]
-        hit = False
+        flipped = False
         if x[1] < 0:
             if reflect:
                 x[1] = -e * x[1]
@@ -126,12 +127,12 @@ def slides_bounce(req: Request, reflect: bool = True, twice: bool = False, param
                 v[1] = -e * v[1]
                 if twice:
                     v[1] = e * v[1]
-                hit = True
-        if hit:
+                flipped = True
+        if flipped and not lying:
             impacts.append(k * dt)
         if prev_vy > 0 >= v[1] and impacts:
             apexes.append(top)
-        top = x[1] if hit else max(top, x[1])
+        top = x[1] if flipped else max(top, x[1])
         prev_vy = v[1]
     n = p["n_apex"]
     return {"apex_heights": apexes[:n], "impact_times": impacts[:n], "final_position": x, "final_velocity": v}

@@ -16,6 +16,8 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from test_grading_support import EXAMPLES, FLAWED, by_case, default_plan, graded
 
 from grading import constants, diagnosis, signature
@@ -373,3 +375,18 @@ def test_every_predicted_mistake_is_recognised_as_itself():
             assert diagnosis.match(m["values"], [{"name": "correct", "values": case.reference["values"]}]) is None
             seen.add(m["name"])
     assert {"disc_as_ring", "ring_as_disc", "disc_in_plane_zero", "rectangle_in_plane_zero"} <= seen
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(h=st.floats(0, 3), vy=st.floats(-3, 3), e=st.floats(0, 1), g=st.floats(-20, -0.5),
+       dt=st.sampled_from([1e-3, 5e-3, 2e-2]))
+def test_the_bounce_mistakes_replay_the_references_bounce(h, vy, e, g, dt):
+    """The bounce's mistakes are the slides' bounce with one change (models.bouncing_ball.slides_bounce):
+    unchanged, it is the reference's bounce bit for bit on any valid ball (e = 0 and a ball lying on the
+    ground included), so a mistake's answer differs from the correct one only by its flaw."""
+    from models.bouncing_ball import slides_bounce
+
+    req = catalog.get("bouncing_ball").request(dt=dt, duration=2.0, overrides={
+        "x0": [0.0, h, 0.0], "v0": [0.0, vy, 0.0], "restitution": e, "g": [0.0, g, 0.0]})
+    mine, ref = slides_bounce(req), registry.get("reference").run(req).values
+    assert {k: list(map(float, v)) for k, v in mine.items()} == {k: list(map(float, ref[k])) for k in mine}
