@@ -414,13 +414,16 @@ def ode_truth(req: Request) -> Truth:
 # -- grading: the integrator's signature, and the hovercraft with one thing wrong -------------------------
 
 def scheme_predictions(request: Request) -> dict[str, dict[str, np.ndarray]]:
-    """scheme → {series key → dt·e₁ at the sample times} (comparisons.theory.leading_errors)."""
+    """scheme → {series key → dt·e₁ at the sample times} (comparisons.theory.leading_errors), each with the
+    error every step-based scheme makes alike where a thruster switch falls between steps
+    (:func:`late_switch_error`, as the truth's tolerance has it)."""
     p, t, dt = request.params, request.sample_times(), request.dt
     cuts = sorted({c for seg in p["schedule"] for c in (seg["start"], seg["end"]) if 0 < c < t[-1]})
     out = {}
     zeros = np.zeros((len(t), 1))
+    late = late_switch_error(request)
     for scheme, e in theory.leading_errors(rhs_at(p), _y0(p), t, n_pos=3, breakpoints=cuts).items():
-        e = e * dt
+        e = (e + late) * dt
         out[scheme] = {"position": np.hstack([e[:, :2], zeros]), "velocity": np.hstack([e[:, 3:5], zeros]),
                        "angle": e[:, 2], "angular_velocity": e[:, 5]}
     return out

@@ -13,6 +13,7 @@ from comparisons import elliptic, theory
 from comparisons.evaluate import compute_truth
 from comparisons.run import run_case
 from models import inertia, rigid_body_2d, rigid_body_3d
+from pbm import registry
 from pbm import scenario as catalog
 from pbm.errors import ScenarioError
 from reference_impl import inertia as reference_inertia
@@ -536,3 +537,23 @@ def test_the_dilation_excess_floor_covers_subnormal_squares():
                 assert err <= bound, (v, interval, got, want, bound)
     req = catalog.get("time_dilation").request(overrides={"v": 1e5})
     assert compute_truth("dilation", req).tolerances["dilation_excess_rel_error"].bound == 1e-14
+
+
+def test_the_scheme_predictions_carry_the_switch_between_steps():
+    """The error signature's predictions (rigid_body_2d.scheme_predictions) include the late-switch error
+    every step-based scheme makes alike: with a switch at 2.0005 s (between steps of 1 ms) the reference's
+    actual velocity error is its semi-implicit prediction to the O(dt²) remainder (2 %), where the smooth
+    prediction alone misses it by a third."""
+    from comparisons.evaluate import compute_truth
+
+    sched = [{"start": 0.0, "end": 2.0005, "thrusters": ["LEFT_THRUST"]},
+             {"start": 2.0005, "end": 1e9, "thrusters": ["LEFT_THRUST", "RIGHT_THRUST"]}]
+    sc = catalog.get("hovercraft_turn")
+    req = sc.request(overrides={"schedule": sched}, duration=3.0)
+    truth = compute_truth(sc.truth, req)
+    got = np.asarray(registry.get("reference").run(req).trajectory["velocity"], dtype=float)
+    err = got[-1, :2] - np.asarray(truth.series["velocity"], dtype=float)[-1, :2]
+    pred = rigid_body_2d.scheme_predictions(req)["semi_implicit_euler"]["velocity"][-1, :2]
+    assert np.linalg.norm(err - pred) <= 0.02 * np.linalg.norm(err)
+    smooth = pred - 1e-3 * rigid_body_2d.late_switch_error(req)[-1, 3:5]
+    assert np.linalg.norm(err - smooth) > 0.3 * np.linalg.norm(err)
