@@ -44,7 +44,16 @@ Scenes (only what each needs; SceneGraph only for the bouncing ball):
 - rigid_body_3d: one free body with the scenario's principal moments, no gravity.  A free body's
   generalized velocity is ω in the *world* frame; the adapter reports ω_B = R_WBᵀ ω_W.
 - inertia: Drake's ``SpatialInertia`` factories (``SolidSphereWithMass``, ``HollowSphereWithMass``,
-  ``SolidBoxWithMass``, ``SolidCylinderWithMass``, ``SolidCapsuleWithMass``, ``ThinRodWithMass``).
+  ``SolidBoxWithMass``, ``SolidCylinderWithMass``, ``SolidCapsuleWithMass``, ``ThinRodWithMass``); the
+  laminae from Drake's ``UnitInertia`` factories with a zero extent along z, scaled by the mass in Drake's
+  ``SpatialInertia(m, p_com, G)`` constructor: the disc ``UnitInertia.SolidCylinder(r, 0, z)``
+  (I_xx = I_yy = m·r²/4, I_zz = m·r²/2, kg·m²), the rectangle a×b ``UnitInertia.SolidBox(a, b, 0)``
+  (I_xx = m·b²/12, I_yy = m·a²/12, I_zz = m·(a² + b²)/12, kg·m²).  The ``…WithMass`` factories reject a
+  length or depth of 0 (RuntimeError, "not positive and finite"), and ``pydrake.geometry``'s ``Cylinder``
+  and ``Box`` raise SystemExit on it (which ends the process unless caught); the ``UnitInertia`` ones
+  accept it (they raise only for a negative one; ``SolidBox``'s documentation calls a zero edge "a thin
+  rectangular sheet"), so the lamina's moments are Drake's exactly, with no thickness to choose.  The ring
+  is refused: Drake has no thin-ring factory.
 
 Contact for the bouncing ball.  Drake's compliant point contact has no coefficient of restitution: the
 normal force is Hunt–Crossley, f = k·x·(1 + d·ẋ) (x penetration, ẋ its rate, clamped at f ≥ 0), and its
@@ -132,11 +141,9 @@ MAX_BODIES_WHY = {
 
 #: inertia shapes Drake has no factory for, and why
 NO_SUCH_SHAPE: dict[str, str] = {
-    "disc": "Drake is a 3D engine without planar laminae: its thinnest disc (SolidCylinder of length 0) has"
-            " in-plane moments m·r²/4, not the planar model's 0",
-    "ring": "Drake is a 3D engine without planar laminae, and its SpatialInertia has no thin-ring factory",
-    "rectangle": "Drake is a 3D engine without planar laminae: its thinnest rectangle (SolidBox of depth 0)"
-                 " has in-plane moments m·b²/12 and m·a²/12, not the planar model's 0",
+    "ring": "Drake has no thin-ring factory: SpatialInertia and UnitInertia offer solids, a hollow sphere,"
+            " a thin rod and thin sheets (a zero extent), but no ring, and UnitInertia.AxiallySymmetric would"
+            " take the moments from our own formula, not Drake's",
 }
 
 
@@ -775,14 +782,25 @@ class DrakeEngine(Implementation):
 
     # -- inertia -----------------------------------------------------------------------------------
     def run_inertia(self, request: Request) -> Result:
-        """The moments from Drake's SpatialInertia factory for the shape (symmetry axis z)."""
-        from pydrake.multibody.tree import SpatialInertia
+        """The moments from Drake's SpatialInertia factory for the shape (symmetry axis z), kg·m².
+
+        A lamina lies in the x–y plane with no extent along z.  Drake's ``…WithMass`` factories reject a
+        zero length or depth, so the disc and the rectangle are Drake's ``UnitInertia`` factories with a zero
+        extent along z (they raise only for a negative one), made a spatial inertia of mass m about
+        its centre of mass by Drake's constructor ``SpatialInertia(m, 0, G)`` (its validity check on):
+        ``UnitInertia.SolidCylinder(r, 0, z)`` is G = (r²/4, r²/4, r²/2) m², so I_xx = I_yy = m·r²/4 and
+        I_zz = m·r²/2; ``UnitInertia.SolidBox(a, b, 0)`` is G = (b²/12, a²/12, (a² + b²)/12) m², so
+        I_xx = m·b²/12, I_yy = m·a²/12, I_zz = m·(a² + b²)/12.  All moments are read back from Drake's
+        object (``CalcRotationalInertia``).
+        """
+        from pydrake.multibody.tree import SpatialInertia, UnitInertia
 
         p = request.params
         shape, m = p["shape"], float(p["mass"])
         if shape in NO_SUCH_SHAPE:
             raise Unsupported(NO_SUCH_SHAPE[shape])
         z = np.array([0.0, 0.0, 1.0])
+        lamina = None  # a lamina's (…WithMass call that rejects it, geometry shape, zero extent)
         if shape == "sphere":
             call, M = "SpatialInertia.SolidSphereWithMass(m, r)", SpatialInertia.SolidSphereWithMass(m, p["radius"])
         elif shape == "shell":
@@ -797,6 +815,15 @@ class DrakeEngine(Implementation):
             M = SpatialInertia.SolidCapsuleWithMass(m, p["radius"], p["length"], z)
         elif shape == "rod":
             call, M = "SpatialInertia.ThinRodWithMass(m, l, z)", SpatialInertia.ThinRodWithMass(m, p["length"], z)
+        elif shape == "disc":
+            call = "SpatialInertia(m, 0, UnitInertia.SolidCylinder(r, 0, z))"
+            M = SpatialInertia(m, np.zeros(3), UnitInertia.SolidCylinder(float(p["radius"]), 0.0, z))
+            lamina = ("SpatialInertia.SolidCylinderWithMass(m, r, 0, z)", "Cylinder(r, 0)", "length")
+        elif shape == "rectangle":
+            a, b = (float(x) for x in p["size"])
+            call = "SpatialInertia(m, 0, UnitInertia.SolidBox(a, b, 0))"
+            M = SpatialInertia(m, np.zeros(3), UnitInertia.SolidBox(a, b, 0.0))
+            lamina = ("SpatialInertia.SolidBoxWithMass(m, a, b, 0)", "Box(a, b, 0)", "depth")
         else:
             raise Unsupported(f"no Drake SpatialInertia factory for the shape {shape!r}")
         tensor = M.CalcRotationalInertia().CopyToFullMatrix3()
@@ -805,4 +832,15 @@ class DrakeEngine(Implementation):
                   f" largest off-diagonal entry {off:g} kg·m²")]
         cfg = {"inertia": Setting(call, None, "Drake's own SpatialInertia factory for the shape, the"
                                               " scenario's mass and dimensions")}
+        if lamina is not None:
+            rejected, geometry, extent = lamina
+            cfg["inertia"] = Setting(call, None, "Drake's own UnitInertia factory for the shape with no"
+                                                 " extent along z, scaled by the scenario's mass in Drake's"
+                                                 " SpatialInertia constructor (validity check on)")
+            cfg[f"inertia.{extent}"] = Setting(0.0, None, f"a lamina: the {extent} along z is exactly 0 (no"
+                                                          " thickness to choose), which UnitInertia accepts")
+            notes.append(f"Drake's {rejected} raises RuntimeError for a {extent} of 0 (\"not positive"
+                         f" and finite\"), and its geometry shape {geometry} raises SystemExit (uncaught, it"
+                         " ends the process), so neither is called; UnitInertia's factory accepts the zero"
+                         " extent and gives the lamina's in-plane moments, I_xx + I_yy = I_zz")
         return self.result(request, {"inertia_diagonal": np.diag(tensor).tolist()}, config=cfg, notes=notes)

@@ -27,7 +27,8 @@ pytestmark = pytest.mark.engine
 VARIANTS = ["discrete", "semi_explicit_euler", "rk3", "implicit_euler", "radau3"]
 FIXED = ["discrete", "semi_explicit_euler"]
 NOT_ENGINE = ["time_dilation", "light_clock", "stopwatch", "center_of_mass", "newton_second_law"]
-NO_SHAPE = ["inertia_disc", "inertia_ring", "inertia_rectangle"]
+NO_SHAPE = ["inertia_ring"]  # Drake has no thin-ring factory
+LAMINAE = ["inertia_disc", "inertia_rectangle"]
 
 
 @pytest.fixture(scope="module")
@@ -343,6 +344,52 @@ def test_inertia_from_drakes_spatial_inertia_factories(drake, scenario):
     rec = _rec(drake, scenario, "discrete")
     assert rec["passed"], rec["checks"]
     assert "SpatialInertia." in rec["config"]["inertia"]["value"]
+
+
+@pytest.mark.parametrize("scenario", LAMINAE)
+def test_laminae_from_drakes_unit_inertia_factories_pass_the_truth(drake, scenario):
+    """The disc and the rectangle are Drake's UnitInertia factories with a zero extent along z, m·G in Drake's
+    SpatialInertia constructor: in-plane moments m·r²/4 (disc) and m·b²/12, m·a²/12 (rectangle), I_zz their
+    sum; the record's check is the closed form to 1e-12 relative, and the moments are Drake's own."""
+    from pydrake.multibody.tree import SpatialInertia, UnitInertia
+
+    rec = _rec(drake, scenario, "discrete")
+    assert rec["passed"], rec["checks"]
+    p = catalog.get(scenario).request().params
+    m, z = p["mass"], np.array([0.0, 0.0, 1.0])
+    if p["shape"] == "disc":
+        G, extent, call = UnitInertia.SolidCylinder(p["radius"], 0.0, z), "length", "SolidCylinder(r, 0, z)"
+    else:
+        G, extent, call = UnitInertia.SolidBox(*p["size"], 0.0), "depth", "SolidBox(a, b, 0)"
+    cfg = rec["config"]
+    assert f"UnitInertia.{call}" in cfg["inertia"]["value"] and cfg[f"inertia.{extent}"]["value"] == 0.0
+    drakes = np.diag(SpatialInertia(m, np.zeros(3), G).CalcRotationalInertia().CopyToFullMatrix3())
+    got = np.asarray(rec["values"]["inertia_diagonal"])
+    assert np.array_equal(got, drakes)
+    assert got[0] > 0 and got[1] > 0 and abs(got[0] + got[1] - got[2]) <= 4 * np.finfo(float).eps * got[2]
+
+
+def test_drakes_with_mass_factories_reject_a_zero_extent(drake):
+    """Why the laminae go through UnitInertia: SpatialInertia's …WithMass factories raise for a zero length
+    or depth (the adapter's note says so; if Drake starts accepting it, this says the note is stale)."""
+    from pydrake.multibody.tree import SpatialInertia
+
+    with pytest.raises(RuntimeError, match="not positive and finite"):
+        SpatialInertia.SolidCylinderWithMass(2.0, 0.5, 0.0, np.array([0.0, 0.0, 1.0]))
+    with pytest.raises(RuntimeError, match="not positive and finite"):
+        SpatialInertia.SolidBoxWithMass(2.0, 0.6, 0.2, 0.0)
+
+
+def test_drakes_geometry_shapes_with_a_zero_extent_exit(drake):
+    """Nor is the geometry path (CalcSpatialInertia of a Cylinder or Box) a second check for the laminae:
+    pydrake.geometry's shapes raise SystemExit on a zero length or height, which ``except Exception`` does not
+    catch (uncaught, it ends the process), so the adapter never builds them."""
+    from pydrake.geometry import Box, Cylinder
+
+    with pytest.raises(SystemExit, match="length > 0"):
+        Cylinder(0.5, 0.0)
+    with pytest.raises(SystemExit, match="height > 0"):
+        Box(0.6, 0.2, 0.0)
 
 
 @pytest.mark.parametrize("scenario", ["inertia_sphere", "inertia_box", "inertia_cylinder", "inertia_capsule"])
