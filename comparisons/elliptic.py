@@ -7,7 +7,8 @@ rotation about the axis (a or c) that the motion circles, the solution is
     ω_a = A cn(λt + u₀, m),   ω_b = B sn(λt + u₀, m),   ω_c = C dn(λt + u₀, m)
 
 (Landau & Lifshitz §37) when the body circles axis c (H² > 2T I_b); for H² < 2T I_b exchange the
-roles of a and c.  With 2T = Σ Iᵢωᵢ² and H² = Σ Iᵢ²ωᵢ²:
+roles of a and c.  With 2T = Σ Iᵢωᵢ² and H² = Σ Iᵢ²ωᵢ² (their combinations H² − 2T·Iᵢ summed term by
+term, :func:`excess`):
 
     A² = (2T I_c − H²) / (I_a (I_c − I_a)),  B² = (2T I_c − H²) / (I_b (I_c − I_b)),
     C² = (H² − 2T I_a) / (I_c (I_c − I_a)),
@@ -75,24 +76,31 @@ class TorqueFreeSolution:
         return np.sort(t[(t > 0) & (t <= t_end)])
 
 
+def excess(inertia: NDArray[np.float64], omega: NDArray[np.float64], i: int) -> float:
+    """H² − 2T·Iᵢ = Σⱼ Iⱼωⱼ²(Iⱼ − Iᵢ), kg²·m⁴/s², summed as written: for the smallest Iᵢ every term is
+    ≥ 0, for the largest ≤ 0, so neither cancels (the difference of H² and 2T·Iᵢ would, near a steady spin
+    about that axis); only the middle axis's mixes signs, as the separatrix makes it."""
+    return float(np.sum(inertia * omega * omega * (inertia - inertia[i])))
+
+
 def solve(inertia: ArrayLike, omega0: ArrayLike) -> TorqueFreeSolution:
     I = np.asarray(inertia, dtype=float)
     w0 = np.asarray(omega0, dtype=float)
     if len(set(I.tolist())) != 3:
         raise ValueError(f"the elliptic solution needs three distinct principal moments, got {I}")
     lo, mid, hi = (int(i) for i in np.argsort(I))
-    two_t = float(np.sum(I * w0**2))
-    h2 = float(np.sum((I * w0) ** 2))
-    if np.isclose(h2, two_t * I[mid], rtol=1e-12):
+    d = [excess(I, w0, i) for i in range(3)]  # H² − 2T·Iᵢ
+    if abs(d[mid]) <= 1e-12 * float(np.sum((I * w0) ** 2)):
         raise ValueError("separatrix motion (H² = 2T·I_middle) has no periodic elliptic solution")
     # circle axis c: the one whose side of the separatrix we are on
-    a, b, c = (lo, mid, hi) if h2 > two_t * I[mid] else (hi, mid, lo)
+    a, b, c = (lo, mid, hi) if d[mid] > 0 else (hi, mid, lo)
     Ia, Ib, Ic = I[a], I[b], I[c]
-    A = np.sqrt((two_t * Ic - h2) / (Ia * (Ic - Ia)))
-    B = np.sqrt((two_t * Ic - h2) / (Ib * (Ic - Ib)))
-    C = np.sqrt((h2 - two_t * Ia) / (Ic * (Ic - Ia))) * (1.0 if w0[c] >= 0 else -1.0)
-    lam = np.sqrt((Ic - Ib) * (h2 - two_t * Ia) / (Ia * Ib * Ic))
-    m = (Ib - Ia) * (two_t * Ic - h2) / ((Ic - Ib) * (h2 - two_t * Ia))
+    ca, cc = -d[c], d[a]  # 2T·I_c − H² and H² − 2T·I_a: sums of terms of one sign, no cancellation
+    A = np.sqrt(ca / (Ia * (Ic - Ia)))
+    B = np.sqrt(ca / (Ib * (Ic - Ib)))
+    C = np.sqrt(cc / (Ic * (Ic - Ia))) * (1.0 if w0[c] >= 0 else -1.0)
+    lam = np.sqrt((Ic - Ib) * cc / (Ia * Ib * Ic))
+    m = (Ib - Ia) * ca / ((Ic - Ib) * cc)
     # sign of λ from I_a ω̇_a = (I_b − I_c) ω_b ω_c:  −A λ sn dn = (I_b − I_c)/I_a · B C sn dn
     # (the cyclic sign of (a, b, c) relative to (x, y, z) enters through the cross product)
     perm_sign = 1.0 if (a, b, c) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0

@@ -52,22 +52,34 @@ ELLIPTIC_CANCELLATION = 1e-8
 def elliptic_why_not(inertia: Any, omega0: Any) -> str | None:
     """None where :func:`comparisons.elliptic.solve` is accurate for (I, ω₀), else why not.
 
-    It needs three distinct moments, and it forms 2T·Iᵢ − H² (whose signs pick the axis circled and whose
-    sizes give the amplitudes, λ and m) and the moment gaps as differences: each is known to ε·H²/|2T·Iᵢ − H²|
-    (ε·I_max/gap), which is large near a steady spin about a principal axis, near the separatrix and near a
-    symmetric body.  Where that loss exceeds :data:`ELLIPTIC_CANCELLATION` the ODE is the truth.
+    It needs three distinct moments.  It forms H² − 2T·Iᵢ term by term (:func:`comparisons.elliptic.excess`):
+    for the largest and smallest moments every term has one sign, so the amplitudes and λ are accurate even
+    near a steady spin about those axes; the middle axis's mixes signs, and its relative accuracy
+    ε·Σ|terms|/|H² − 2T·I_b| is how well the side of the separatrix and 1 − m are known (m near 1 also
+    loses ε/(1 − m) to its own rounding).  The moment gaps are known to ε·I_max/gap (a near-symmetric
+    body).  Where the largest of these losses exceeds :data:`ELLIPTIC_CANCELLATION` the ODE is the truth.
     """
     I, w = np.asarray(inertia, dtype=float), np.asarray(omega0, dtype=float)
     if len(set(I.tolist())) != 3:
         return "two principal moments are equal (a symmetric body precesses: no Jacobi-elliptic solution)"
-    h2 = float(np.sum((I * w) ** 2))
-    # 2T·Iᵢ − H² = Σⱼ Iⱼωⱼ²(Iᵢ − Iⱼ), written without the cancellation to measure it
-    d = [abs(float(np.sum(I * w * w * (I[i] - I)))) for i in range(3)]
+    lo, mid, hi = (int(i) for i in np.argsort(I))
+    if elliptic.excess(I, w, lo) == 0 or elliptic.excess(I, w, hi) == 0:
+        return "a steady spin about a principal axis (the elliptic amplitudes are 0)"
+    terms = I * w * w * (I - I[mid])
+    d_mid = abs(float(np.sum(terms)))
     gaps = [abs(I[i] - I[j]) for i in range(3) for j in range(i)]
-    loss = np.finfo(float).eps * max(max(h2 / x if x > 0 else math.inf for x in d), float(I.max()) / min(gaps))
+    eps = np.finfo(float).eps
+    side = eps * float(np.sum(np.abs(terms))) / d_mid if d_mid > 0 else math.inf
+    near_one = 0.0
+    if math.isfinite(side):
+        a, c = (lo, hi) if float(np.sum(terms)) > 0 else (hi, lo)
+        # 1 − m = (I_c − I_a)(H² − 2T·I_b) / ((I_c − I_b)(H² − 2T·I_a)) (Landau & Lifshitz §37's m)
+        one_minus_m = abs((I[c] - I[a]) * d_mid / ((I[c] - I[mid]) * elliptic.excess(I, w, a)))
+        near_one = eps / one_minus_m if one_minus_m > 0 else math.inf
+    loss = max(side, near_one, eps * float(I.max()) / min(gaps))
     if loss > ELLIPTIC_CANCELLATION:
-        return (f"its inputs cancel to {loss:.2g} relative (ω₀ near a steady spin about a principal axis, the"
-                " separatrix or a symmetric body)")
+        return (f"its inputs cancel to {loss:.2g} relative (ω₀ near the separatrix, a spin about the middle axis,"
+                " or a near-symmetric body)")
     return None
 
 

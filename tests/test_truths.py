@@ -417,14 +417,13 @@ def _symmetric_top(I: np.ndarray, w0: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("size, omega0, why", [
     ([0.4, 0.4, 0.9], [1.0, 0.5, 4.0], "two principal moments are equal"),
-    ([0.1, 0.4, 0.9], [4.0, 1e-6, 1e-6], "cancel"),  # a near-steady spin about the major axis
-    ([0.1, 0.4, 0.9], [4.0, 0.0, 0.0], "cancel"),  # a steady spin: the elliptic amplitudes are 0
+    ([0.1, 0.4, 0.9], [1e-6, 4.0, 1e-6], "cancel"),  # near the separatrix: m = 1 − 2e-14
+    ([0.1, 0.4, 0.9], [4.0, 0.0, 0.0], "steady spin"),  # the elliptic amplitudes are 0
 ])
 def test_the_torque_free_truth_falls_back_to_the_ode(size, omega0, why):
-    """Where the Jacobi-elliptic solution does not apply (a symmetric box) or loses its accuracy to
-    cancellation (ω₀ near a principal axis: 2T·I_c − H² is a difference of nearly equal numbers), the truth
-    is the ODE; it matches the symmetric top's closed form and the steady spin exactly, and the reference
-    passes it."""
+    """Where the Jacobi-elliptic solution does not apply (a symmetric box, a steady spin) or loses its
+    accuracy (ω₀ near the separatrix: 1 − m is a few ulps), the truth is the ODE; it matches the symmetric
+    top's closed form and the steady spin exactly, and the reference passes it."""
     ov = {"size": size, "omega0": omega0}
     req = catalog.get("torque_free_stable").request(overrides=ov, duration=2.0)
     tr = compute_truth("torque_free", req)
@@ -442,18 +441,22 @@ def test_the_torque_free_truth_falls_back_to_the_ode(size, omega0, why):
     assert "flip_time_error_max" in flips.tolerances and flips.values["flip_times"]
 
 
-def test_a_near_steady_spin_defeats_the_elliptic_solution():
-    """Why the ODE there: ω₀ = (4, 1e-6, 1e-6) about the major axis, the elliptic solution's small
-    components are off by 0.5 % of themselves (2T·I_c − H² keeps two digits: elliptic_why_not measures a
-    loss of 1.3e-2), the ODE's by 1e-8 of themselves (against Radau at rtol 1e-13)."""
+def test_the_elliptic_solution_is_accurate_near_a_steady_spin():
+    """ω₀ = (4, 1e-6, 1e-6), near a steady spin about the major axis: H² − 2T·Iᵢ summed term by term
+    (elliptic.excess) keeps the small amplitudes to full precision, so the elliptic solution's small
+    components match Radau at rtol 1e-13 to 1e-12 of themselves (written as the difference of H² and 2T·I_c
+    they kept two digits, 0.5 % off), and the truth uses it.  Near the middle axis it still does not."""
     I = np.array(rigid_body_3d.RigidBody3D().derive({"mass": 10.0, "size": [0.1, 0.4, 0.9]})["inertia_diagonal"])
-    w0 = [4.0, 1e-6, 1e-6]
     t = np.linspace(0, 2, 21)
-    ode = solve_ivp(euler_rhs, (0, 2), w0, args=(I,), method="Radau", rtol=1e-13, atol=1e-20, t_eval=t).y.T
-    ell = elliptic.solve(I, w0).omega(t)
-    assert np.abs(ell[:, 1:] - ode[:, 1:]).max() > 1e-3 * 1e-6
-    assert "cancel to 0.013" in rigid_body_3d.elliptic_why_not(I, w0)
-    assert np.abs(rigid_body_3d.OdeMotion(I, w0, 2.0).omega(t)[:, 1:] - ode[:, 1:]).max() < 1e-8 * 1e-6
+    for w0 in ([4.0, 1e-6, 1e-6], [1e-6, 1e-6, 4.0]):
+        ode = solve_ivp(euler_rhs, (0, 2), w0, args=(I,), method="Radau", rtol=1e-13, atol=1e-22, t_eval=t).y.T
+        ell = elliptic.solve(I, w0).omega(t)
+        assert np.all(np.abs(ell - ode).max(axis=0) <= 1e-12 * np.abs(ode).max(axis=0)), w0
+        assert rigid_body_3d.elliptic_why_not(I, w0) is None
+    w = np.array([4.0, 1e-6, 1e-6])  # axis 0 has the largest moment: 2T·I₀ − H² as a difference cancels
+    two_t, h2 = float(np.sum(I * w * w)), float(np.sum((I * w) ** 2))
+    assert abs((two_t * I[0] - h2) + elliptic.excess(I, w, 0)) > 1e-3 * abs(elliptic.excess(I, w, 0))
+    assert "cancel" in rigid_body_3d.elliptic_why_not(I, [1e-6, 4.0, 1e-6])
 
 
 @pytest.mark.parametrize("scenario, overrides, message", [
