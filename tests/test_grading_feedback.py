@@ -390,3 +390,19 @@ def test_the_bounce_mistakes_replay_the_references_bounce(h, vy, e, g, dt):
         "x0": [0.0, h, 0.0], "v0": [0.0, vy, 0.0], "restitution": e, "g": [0.0, g, 0.0]})
     mine, ref = slides_bounce(req), registry.get("reference").run(req).values
     assert {k: list(map(float, v)) for k, v in mine.items()} == {k: list(map(float, ref[k])) for k in mine}
+
+
+def test_the_courses_own_classes_fed_the_requests_parameters_get_full_marks():
+    """Issue 9's bar: the course's classes as the brief describes them (tests/fixtures/course: the kinematic
+    closed form at the accumulated elapsed time for free fall, the projectile and the explosion, CParticle's
+    bounce, CHovercraft with its float k_d, CStopWatch), with the request's parameters, lose nothing; the
+    feedback names the scheme each used."""
+    report = graded("tests/fixtures/course")
+    assert report["score"] == report["max_score"], [(c["name"], c["score"], c["max_score"]) for c in report["cases"]
+                                                    if c["score"] < c["max_score"]]
+    cs = by_case(report)
+    for name in ("free_fall", "projectile"):
+        assert cs[name]["fidelity"]["scheme"] == "kinematic" and "§1.2" in cs[name]["fidelity"]["message"]
+    assert "CParticle::simulate" in cs["particle_explosion"]["fidelity"]["message"]
+    floats = [c for c in of("rigid_body_2d") if float(np.float32(c.request.params["kd"])) != c.request.params["kd"]]
+    assert floats and all("kd in single precision" in cs[c.spec.name]["fidelity"]["message"] for c in floats)
