@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from comparisons import theory
-from pbm.model import Constant, ParamSpec, Tolerance
+from pbm.model import Constant, Metric, ParamSpec, Tolerance
 
 NAN = float("nan")
 
@@ -44,6 +44,20 @@ def series_err(traj: Any, truth_series: dict[str, Any], key: str) -> float:
         return NAN
     d = np.abs(a - b) if a.ndim == 1 else np.linalg.norm(a - b, axis=1)
     return float(np.max(d))
+
+
+def final_error(quantity: str, unit: str, symbol: str) -> Metric:
+    """``{quantity}_error_final``: |values.final_{quantity} − the truth's| at the final time (Euclidean, in
+    ``unit``); ``symbol`` names it in the description ("x", "mean v")."""
+    key = f"final_{quantity}"
+    return Metric(f"{quantity}_error_final", unit, f"|{symbol} − {symbol}_true| at the final time",
+                  lambda i: vec_err(i.values.get(key), i.truth.values.get(key)), value_keys=(key,))
+
+
+def series_error(quantity: str, unit: str, symbol: str) -> Metric:
+    """``{quantity}_error_max``: the largest |trajectory.{quantity} − the truth's series| over the samples."""
+    return Metric(f"{quantity}_error_max", unit, f"max over the samples of |{symbol} − {symbol}_true|",
+                  lambda i: series_err(i.trajectory, i.truth.series, quantity), series=quantity)
 
 
 def list_err(a: Any, b: Any, relative: bool = False) -> float:

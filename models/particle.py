@@ -25,7 +25,7 @@ from pbm.model import (
 )
 from pbm.protocol import Request
 
-from .common import arr, gravity_constants, positive, series_err, vec_err
+from .common import arr, final_error, gravity_constants, positive, series_error
 
 VEC3 = (3,)
 
@@ -138,16 +138,10 @@ class Particle(ModelSpec):
                   "velocity": Shape(("k", 3), "m/s", "velocity at each sample")}
     truths = {"parabola": parabola_truth}
     metrics = (
-        Metric("position_error_final", "m", "|x − x_true| at the final time",
-               lambda i: vec_err(i.values.get("final_position"), i.truth.values.get("final_position")),
-               value_keys=("final_position",)),
-        Metric("velocity_error_final", "m/s", "|v − v_true| at the final time",
-               lambda i: vec_err(i.values.get("final_velocity"), i.truth.values.get("final_velocity")),
-               value_keys=("final_velocity",)),
-        Metric("position_error_max", "m", "max over the samples of |x − x_true|",
-               lambda i: series_err(i.trajectory, i.truth.series, "position"), series="position"),
-        Metric("velocity_error_max", "m/s", "max over the samples of |v − v_true|",
-               lambda i: series_err(i.trajectory, i.truth.series, "velocity"), series="velocity"),
+        final_error("position", "m", "x"),
+        final_error("velocity", "m/s", "v"),
+        series_error("position", "m", "x"),
+        series_error("velocity", "m/s", "v"),
         Metric("v2_relation_error_max", "m^2/s^2", "max over the samples of | |v|² − |v₀|² − 2g·(x − x₀) |: the"
                " slides' v₂² = v₁² + 2g·(s₂ − s₁) along the implementation's own trajectory", v2_relation_error),
     )

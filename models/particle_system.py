@@ -25,7 +25,7 @@ from pbm.model import (
 )
 from pbm.protocol import Request
 
-from .common import arr, explicit_euler_particles, gravity_constants, nonnegative, vec_err
+from .common import arr, explicit_euler_particles, final_error, gravity_constants, nonnegative
 
 VEC3 = (3,)
 
@@ -99,12 +99,8 @@ class ParticleSystem(ModelSpec):
               "final_positions": Shape(("n", 3), "m", "every particle's position after the last step")}
     truths = {"explosion": explosion_truth}
     metrics = (
-        Metric("position_error_final", "m", "|mean x − mean x_true| at the final time",
-               lambda i: vec_err(i.values.get("final_position"), i.truth.values.get("final_position")),
-               value_keys=("final_position",)),
-        Metric("velocity_error_final", "m/s", "|mean v − mean v_true| at the final time",
-               lambda i: vec_err(i.values.get("final_velocity"), i.truth.values.get("final_velocity")),
-               value_keys=("final_velocity",)),
+        final_error("position", "m", "mean x"),
+        final_error("velocity", "m/s", "mean v"),
         Metric("position_error_max_particle", "m", "max over particles of |xᵢ − xᵢ,true|", _worst_particle,
                value_keys=("final_positions",), mode="abs_row"),
     )

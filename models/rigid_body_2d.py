@@ -40,12 +40,14 @@ from pbm.protocol import Request
 
 from .common import (
     arr,
+    final_error,
     first_order_sample_bounds,
     linear_response,
     nonnegative,
     params_key,
     positive,
     series_err,
+    series_error,
     vec_err,
 )
 
@@ -681,16 +683,10 @@ class RigidBody2D(ModelSpec):
     truths = {"rigid2d_closed_form": closed_form_truth, "rigid2d_ode": ode_truth}
     general_truth = "rigid2d_ode"
     metrics = (
-        Metric("position_error_final", "m", "|x − x_true| at the final time",
-               lambda i: vec_err(i.values.get("final_position"), i.truth.values.get("final_position")),
-               value_keys=("final_position",)),
-        Metric("velocity_error_final", "m/s", "|v − v_true| at the final time",
-               lambda i: vec_err(i.values.get("final_velocity"), i.truth.values.get("final_velocity")),
-               value_keys=("final_velocity",)),
-        Metric("position_error_max", "m", "max over the samples of |x − x_true|",
-               lambda i: series_err(i.trajectory, i.truth.series, "position"), series="position"),
-        Metric("velocity_error_max", "m/s", "max over the samples of |v − v_true|",
-               lambda i: series_err(i.trajectory, i.truth.series, "velocity"), series="velocity"),
+        final_error("position", "m", "x"),
+        final_error("velocity", "m/s", "v"),
+        series_error("position", "m", "x"),
+        series_error("velocity", "m/s", "v"),
         Metric("angle_error_final", "rad", "|Ω − Ω_true| at the final time",
                lambda i: vec_err([i.values.get("final_angle", math.nan)], [i.truth.values["final_angle"]]),
                value_keys=("final_angle",)),
