@@ -4,7 +4,8 @@ Body frame with principal axes I = diag(I₁, I₂, I₃): Iω̇ = −ω × Iω.
 solution (:mod:`comparisons.elliptic`) where it applies and is accurate (three distinct moments, away from
 a steady spin, the separatrix and a symmetric body: :func:`elliptic_why_not`), else the ODE by DOP853 at
 rtol 1e-12 (:class:`OdeMotion`); kinetic energy and the world angular momentum are constant.
-The body is the scenario's uniform box; its inertia is derived once by the harness.
+The body is the scenario's uniform box; its inertia is derived once by the harness.  Grading reads the
+ratios of the moments back from an answer's ω (:mod:`models.rigid_body_3d_constants`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,18 @@ import numpy as np
 
 from comparisons import elliptic, theory
 from comparisons.criteria import criterion, num, traj_array
-from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Plot, Scheme, Shape, Tolerance, Truth
+from pbm.model import (
+    Constant,
+    DocExample,
+    Metric,
+    ModelSpec,
+    ParamSpec,
+    Plot,
+    Scheme,
+    Shape,
+    Tolerance,
+    Truth,
+)
 from pbm.protocol import Request, Result
 
 from .common import (
@@ -30,6 +42,7 @@ from .common import (
     series_err,
     vec_err,
 )
+from .rigid_body_3d_constants import read_ratios
 
 VEC3 = (3,)
 
@@ -402,6 +415,13 @@ trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).
         tr = torque_free_flips(request, general=True)
         tr.notes.insert(0, f"{name} does not apply here ({why}): the ODE's motion instead")
         return tr
+
+    def constants(self, request: Request, values, trajectory) -> list[Constant]:
+        """The moments' ratios kᵢ = (I_j − I_k)/Iᵢ that the answer's ω follows (the moments' scale does not
+        show in torque-free ω): the least-squares fit of each sample interval's change of ω to Euler's
+        equations, within a bound derived from the lecture step's exact update
+        (:mod:`models.rigid_body_3d_constants`)."""
+        return read_ratios(request, trajectory)
 
     def derived_values(self, request: Request, result: Result) -> dict[str, Any]:
         traj = result.trajectory
