@@ -71,16 +71,22 @@ def _public_value(case: PlannedCase, c: Constant) -> float | None:
     return value
 
 
+def _given(c: Constant) -> str:
+    """The case's value: a request parameter as written (−9.8), a value derived from several (a ratio of
+    moments) to as many digits as it takes to differ from the estimate."""
+    return _minus(repr(float(c.expected))) if c.param is not None else shown(c.expected, c.estimate)
+
+
 def words(case: PlannedCase, c: Constant) -> str:
     """What feedback says about one constant that differs (:attr:`pbm.model.Constant.differs`)."""
     single = float(np.float32(c.expected))
-    in_single = single != c.expected and abs(c.estimate - single) <= c.tolerance
+    in_single = c.param is not None and single != c.expected and abs(c.estimate - single) <= c.tolerance
     if not case.spec.hidden:
         head = f"your {case.label} matches {c.symbol} = {shown(c.estimate, c.expected)}{_unit(c)} ({c.source})"
         if in_single:
-            return (f"{head}: this case's {_minus(repr(float(c.expected)))} rounded to single precision: a constant"
+            return (f"{head}: this case's {_given(c)} rounded to single precision: a constant"
                     " stored in single precision keeps 7 digits: use double")
-        return f"{head}; this case gives {_minus(repr(float(c.expected)))}: {c.advice}"
+        return f"{head}; this case gives {_given(c)}: {c.advice}"
     if in_single:
         return (f"your {case.label}'s {c.symbol} is this case's rounded to single precision: a constant stored in"
                 " single precision keeps 7 digits: use double")
