@@ -26,7 +26,8 @@ Rules for writing a model
    (:attr:`~ModelSpec.primary`).  A model without metrics, a tolerance on a metric the model does not
    compute, or a result missing an output is an error, never a pass.
 7. Say how the report plots it (:attr:`~ModelSpec.plot`), which lecture schemes a faithful
-   implementation may use (:attr:`~ModelSpec.schemes`), which classic mistakes grading can recognise
+   implementation may use (:attr:`~ModelSpec.schemes`; :attr:`~ModelSpec.course_floats` names the
+   parameters the course's own classes keep in single precision), which classic mistakes grading can recognise
    (:attr:`~ModelSpec.mistakes`), which constants it can read back from an answer
    (:meth:`~ModelSpec.constants`) and what the protocol document says about it (:attr:`~ModelSpec.doc`,
    :attr:`~ModelSpec.example`).
