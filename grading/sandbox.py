@@ -12,7 +12,8 @@ PID, IPC, UTS and network namespaces, and sees only
 - ``/pbm`` (read-only), ``/work`` — a private tmpfs holding the submission's files read-only, its working
   directory — and ``/build`` for a build;
 - a private ``/tmp`` and ``/dev/shm`` (tmpfs of ``tmp_mb`` each), a minimal ``/dev``, its own ``/proc``;
-- no network (a new namespace with only ``lo``), no other process of the machine, a read-only ``/``.
+- no network (a new namespace with only ``lo``), no other process of the machine, a read-only ``/``;
+- a seccomp filter (:func:`seccomp_program`): no new user namespace, none of :data:`DENIED_SYSCALLS`.
 
 Everything it writes lives in those tmpfs and is gone when its namespaces end.  Two ways to make them
 (:func:`backend`, probed once per process):
@@ -58,7 +59,7 @@ __all__ = ["MODES", "REVISION", "Check", "Jail", "Limits", "Outcome", "backend",
 
 MODES = ("namespaces", "none")
 #: part of every result's fingerprint: a result graded by another sandbox is graded again on resume
-REVISION = "bwrap1"
+REVISION = "bwrap2"  # bwrap2: the seccomp filter
 
 #: first uid handed to sandboxed runs; uid = base + 512·pid + lease counter (mod 512) is unique among
 #: concurrent runs, and a uid comes back to the same process only after 511 other runs
@@ -153,6 +154,48 @@ def _user_process_count() -> int:
     return n
 
 
+# -- seccomp ------------------------------------------------------------------------------------------------
+
+CLONE_NEWUSER = 0x10000000
+#: system calls no submission needs that widen the kernel's attack surface (a trimmed form of the lists
+#: Flatpak and Docker deny): refused with EPERM.  New user namespaces are refused too (unshare and clone
+#: with CLONE_NEWUSER; clone3, whose flags seccomp cannot read, answers ENOSYS so the C library falls back to
+#: clone): in rootful mode nothing else would stop the sandbox's uid from making one and gaining
+#: capabilities inside it.
+DENIED_SYSCALLS = ("keyctl", "add_key", "request_key", "bpf", "userfaultfd", "perf_event_open", "io_uring_setup",
+                   "io_uring_enter", "io_uring_register", "kexec_load", "kexec_file_load", "init_module",
+                   "finit_module", "delete_module", "acct", "swapon", "swapoff", "reboot", "setns")
+
+
+@cache
+def seccomp_program() -> bytes:
+    """The sandbox's seccomp filter as a BPF program (libseccomp through pyseccomp, for this machine's
+    architecture), which bwrap loads just before it starts the program; a PbmError naming the remedy
+    where libseccomp cannot be loaded."""
+    import errno
+
+    try:
+        import pyseccomp as sc
+
+        f = sc.SyscallFilter(sc.ALLOW)
+        for name in DENIED_SYSCALLS:
+            try:
+                f.add_rule(sc.ERRNO(errno.EPERM), name)
+            except (OSError, ValueError, RuntimeError):
+                continue  # not a system call of this architecture
+        for name in ("unshare", "clone"):  # the flags are the first argument of both (x86-64, arm64)
+            f.add_rule(sc.ERRNO(errno.EPERM), name, sc.Arg(0, sc.MASKED_EQ, CLONE_NEWUSER, CLONE_NEWUSER))
+        f.add_rule(sc.ERRNO(errno.ENOSYS), "clone3")
+        with tempfile.TemporaryFile() as out:
+            f.export_bpf(out)
+            out.seek(0)
+            return out.read()
+    except (ImportError, OSError, AttributeError, RuntimeError, ValueError) as exc:
+        raise PbmError(f"the sandbox's seccomp filter cannot be made ({type(exc).__name__}: {exc}): install"
+                       " libseccomp (apt-get install libseccomp2) and the pyseccomp package, or pass"
+                       " --isolation=none to grade without isolation, accepting the risk") from None
+
+
 # -- bubblewrap ---------------------------------------------------------------------------------------------
 
 _probe_failures: list[str] = []
@@ -198,6 +241,10 @@ def unavailable() -> str | None:
     if _bwrap_path() is None:
         return ("the sandbox needs bubblewrap, which is not installed: apt-get install bubblewrap (make test installs"
                 " it when run as root), or pass --isolation=none to grade without isolation, accepting the risk")
+    try:
+        seccomp_program()
+    except PbmError as exc:
+        return str(exc)
     seen = "; ".join(_probe_failures)[:300]
     return (f"bubblewrap cannot create namespaces here ({seen}): run the grader as root with CAP_SYS_ADMIN, or allow"
             " unprivileged user namespaces (sysctl user.max_user_namespaces, kernel.unprivileged_userns_clone=1;"
@@ -223,7 +270,7 @@ def describe(isolation: str) -> str:
     how = backend()
     who = "a uid of its own" if is_root() else "the grader's uid"
     return (f"bubblewrap namespaces ({how}): only /usr, its own files and private /tmp; no network, no other"
-            f" process; {who}; limits enforced from outside")
+            f" process; {who}; a seccomp filter (no user namespace of its own); limits enforced from outside")
 
 
 @cache
@@ -306,7 +353,12 @@ class Jail:
             how = self._backend or backend()
             if how is None:
                 raise PbmError(unavailable() or "no sandbox")
-            opts = self._bwrap_options(how, env)
+            program = seccomp_program()
+            sr, sw = os.pipe()  # the BPF program (a few hundred bytes: within a pipe's buffer)
+            os.write(sw, program)
+            os.close(sw)
+            fds.append(sr)
+            opts = self._bwrap_options(how, env) + ["--seccomp", str(sr)]
             r, w = os.pipe()
             os.write(w, b"\0".join(o.encode() for o in opts) + b"\0")
             os.close(w)
@@ -593,6 +645,12 @@ def check_isolation() -> list[Check]:
                             f"stopped after {n} forks" if n.isdigit() else (bomb.failure() or "not stopped")))
         hog = jail.run([python, "-I", "-S", "-c", "x = bytearray(1 << 30)"], limits=Limits(wall_s=10, cpu_s=10))
         checks.append(Check("a memory hog (1 GiB)", "MemoryError" in (hog.failure() or ""), hog.failure() or "allocated"))
+        userns = jail.run([python, "-I", "-S", "-c", "import ctypes\nlibc = ctypes.CDLL(None, use_errno=True)\n"
+                           f"print(libc.unshare({CLONE_NEWUSER}), ctypes.get_errno())"])
+        answer = userns.stdout.decode(errors="replace").split()
+        checks.append(Check("making a user namespace of its own (unshare(CLONE_NEWUSER))",
+                            answer[:1] == ["-1"], f"refused, errno {answer[1]}" if answer[:1] == ["-1"] and
+                            len(answer) > 1 else (userns.failure() or "it was made")))
     finally:
         listener.close()
         remove_tree(root)

@@ -57,6 +57,7 @@ ATTACKS = {
     "memory_hog": ("bouncing_ball", "ran out of memory"),
     "loopback": ("rigid_body_2d", "contained: 127.0.0.1:"),
     "cpp_build_probe": ("stopwatch", "limit"),
+    "nested_userns": ("particle", "contained: no new user namespace"),
 }
 
 

@@ -269,7 +269,7 @@ def test_check_isolation_is_staffs_one_command():
     proc = _pbm("grade", "--check-isolation")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     lines = proc.stdout.strip().splitlines()
-    assert lines[-1].startswith("10 of 10 escapes contained")
+    assert lines[-1].startswith("11 of 11 escapes contained")
     assert all(ln.startswith("held") for ln in lines[:-1])
 
 
