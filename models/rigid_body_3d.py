@@ -1,8 +1,8 @@
 """Torque-free rotation of a 3D rigid body (slides §1.5: H = Iω, Στ = Iα, Euler's equations).
 
 Body frame with principal axes I = diag(I₁, I₂, I₃): Iω̇ = −ω × Iω.  Truth: the Jacobi-elliptic
-solution (:mod:`comparisons.elliptic`) where it applies and is accurate (three distinct moments, away from
-a steady spin, the separatrix and a symmetric body: :func:`elliptic_why_not`), else the ODE by DOP853 at
+solution (:mod:`comparisons.elliptic`) where it applies and is accurate (three distinct moments, not a
+steady spin, away from the separatrix and a symmetric body: :func:`elliptic_why_not`), else the ODE by DOP853 at
 rtol 1e-12 (:class:`OdeMotion`); kinetic energy and the world angular momentum are constant.
 The body is the scenario's uniform box; its inertia is derived once by the harness.  Grading reads the
 ratios of the moments back from an answer's ω (:mod:`models.rigid_body_3d_constants`).
