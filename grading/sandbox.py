@@ -183,8 +183,9 @@ def seccomp_program() -> bytes:
                 f.add_rule(sc.ERRNO(errno.EPERM), name)
             except (OSError, ValueError, RuntimeError):
                 continue  # not a system call of this architecture
-        for name in ("unshare", "clone"):  # the flags are the first argument of both (x86-64, arm64)
-            f.add_rule(sc.ERRNO(errno.EPERM), name, sc.Arg(0, sc.MASKED_EQ, CLONE_NEWUSER, CLONE_NEWUSER))
+        clone_flags = 1 if os.uname().machine.startswith("s390") else 0  # s390's clone takes the stack first
+        for name, arg in (("unshare", 0), ("clone", clone_flags)):
+            f.add_rule(sc.ERRNO(errno.EPERM), name, sc.Arg(arg, sc.MASKED_EQ, CLONE_NEWUSER, CLONE_NEWUSER))
         f.add_rule(sc.ERRNO(errno.ENOSYS), "clone3")
         with tempfile.TemporaryFile() as out:
             f.export_bpf(out)
