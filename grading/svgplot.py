@@ -69,7 +69,7 @@ def _limits(values: list[np.ndarray], log: bool) -> tuple[float, float]:
     pts = [v[_finite(v, log)] for v in values]
     pts = [p for p in pts if p.size]
     if not pts:
-        return (0.0, 1.0) if not log else (0.0, 1.0)
+        return 0.0, 1.0
     lo, hi = min(float(p.min()) for p in pts), max(float(p.max()) for p in pts)
     if log:
         lo, hi = math.log10(lo), math.log10(hi)

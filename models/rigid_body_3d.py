@@ -76,7 +76,8 @@ def elliptic_why_not(inertia: Any, omega0: Any) -> str | None:
     if len(set(I.tolist())) != 3:
         return "two principal moments are equal (a symmetric body precesses: no Jacobi-elliptic solution)"
     lo, mid, hi = (int(i) for i in np.argsort(I))
-    if elliptic.excess(I, w, lo) == 0 or elliptic.excess(I, w, hi) == 0:
+    d = {i: elliptic.excess(I, w, i) for i in (lo, hi)}  # H² − 2T·Iᵢ, each of one sign
+    if 0 in d.values():
         return "a steady spin about a principal axis (the elliptic amplitudes are 0)"
     terms = I * w * w * (I - I[mid])
     d_mid = abs(float(np.sum(terms)))
@@ -87,7 +88,7 @@ def elliptic_why_not(inertia: Any, omega0: Any) -> str | None:
     if math.isfinite(side):
         a, c = (lo, hi) if float(np.sum(terms)) > 0 else (hi, lo)
         # 1 − m = (I_c − I_a)(H² − 2T·I_b) / ((I_c − I_b)(H² − 2T·I_a)) (Landau & Lifshitz §37's m)
-        one_minus_m = abs((I[c] - I[a]) * d_mid / ((I[c] - I[mid]) * elliptic.excess(I, w, a)))
+        one_minus_m = abs((I[c] - I[a]) * d_mid / ((I[c] - I[mid]) * d[a]))
         near_one = eps / one_minus_m if one_minus_m > 0 else math.inf
     loss = max(side, near_one, eps * float(I.max()) / min(gaps))
     if loss > ELLIPTIC_CANCELLATION:

@@ -158,21 +158,20 @@ def test_the_courses_float_kd_is_the_lecture_scheme_and_is_named():
 
 
 def test_a_single_precision_constant_the_course_keeps_in_double_still_differs():
-    """Only the course's own floats are accepted: the mass rounded to float32 is not the lecture's answer."""
+    """Only the course's own floats are accepted: on a case whose kd float32 does not hold, the lecture's
+    scheme with kd rounded passes fidelity, with the mass rounded it does not."""
+    import dataclasses
+
     from grading.scoring import fidelity
 
-    case = next(c for c in of("rigid_body_2d") if c.spec.name == "hovercraft_turn")
+    case = next(c for c in of("rigid_body_2d") if float(np.float32(c.request.params["kd"])) != c.request.params["kd"])
     m = case.request.params["mass"]
     m32 = 1.1 if float(np.float32(m)) == m else float(np.float32(m))  # some mass float32 does not hold
     assert "mass" not in registry.model("rigid_body_2d").course_floats
-    import dataclasses
-
     for params, passes in (({**case.request.params, "kd": float(np.float32(case.request.params["kd"]))}, True),
                            ({**case.request.params, "mass": m32}, False)):
         res = registry.get("reference").run(dataclasses.replace(case.request, params=params))
-        if passes and params["kd"] == case.request.params["kd"]:
-            continue  # kd is exact in float32 here: nothing to accept
-        assert fidelity(case, res)["passed"] is passes
+        assert fidelity(case, res)["passed"] is passes, params
 
 
 def test_the_signature_does_not_name_a_closest_integrator_once_a_cause_is_known():

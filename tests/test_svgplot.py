@@ -59,9 +59,9 @@ def test_long_series_are_thinned_and_keep_their_last_sample():
     t = np.linspace(0, 10, 50_001)
     (pts,) = _polylines(_parse(figure([Panel(lines=[Line(np.sin(t), t)])])))
     assert len(pts) <= MAX_POINTS + 1
-    full = _polylines(_parse(figure([Panel(lines=[Line(np.sin(t[-3:]), t[-3:])])])))
-    assert pts[-1, 0] == pytest.approx(_polylines(_parse(figure([Panel(lines=[Line(np.sin(t), t)])])))[0][-1, 0])
-    assert full  # a three-sample series is drawn too
+    # the same x range, two samples: its last point is where t = 10 s lands in the panel
+    (ends,) = _polylines(_parse(figure([Panel(lines=[Line(np.zeros(2), np.array([0.0, 10.0]))])])))
+    assert pts[-1, 0] == ends[-1, 0] and pts[0, 0] == ends[0, 0]
 
 
 def test_tick_labels_are_the_nice_values_inside_the_range():
