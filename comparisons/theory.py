@@ -35,6 +35,9 @@ SCHEMES = {
     "position_first_euler": (-0.5, +0.5),  # x with the old v, then v with a at the new x
 }
 
+#: solve_ivp's explicit methods (which take no Jacobian)
+EXPLICIT = ("RK23", "RK45", "DOP853")
+
 #: factor on the leading-order error allowing for the O(dt²) remainder where dt·‖J‖ ≤ 0.01
 REMAINDER_ALLOWANCE = 1.25
 
@@ -56,41 +59,51 @@ _DENSE: dict[Hashable, tuple[float, list]] = {}
 
 def leading_error(f: Rhs, y0: NDArray[np.float64], times: NDArray[np.float64], n_pos: int,
                   breakpoints: list[float] | None = None, scheme: str = "semi_implicit_euler",
-                  velocity_only: bool = False, cache_key: Hashable | None = None) -> NDArray[np.float64]:
+                  velocity_only: bool = False, cache_key: Hashable | None = None,
+                  motion: Callable[[float], NDArray[np.float64]] | None = None,
+                  method: str = "DOP853", jac: Callable | None = None) -> NDArray[np.float64]:
     """e₁(t) at ``times`` (shape (k, len(y0))): the global error of ``scheme`` is dt·e₁(t) + O(dt²).
 
     ``y0 = (x, v)`` with the first ``n_pos`` components positions.  ``f`` must be smooth between
     ``breakpoints`` (engine switches), where the integration restarts.  With ``velocity_only`` the state
     is a velocity alone (e.g. ω of Euler's equations, updated by explicit Euler): local error −½ ȧ.
-    e₁ does not depend on dt, so with a ``cache_key`` that determines ``f`` (e.g. the scenario's
-    parameters) the dense solution is kept and reused for every dt of a sweep.
+    ``motion`` (t ↦ y(t), the exact solution) is the path e₁ is carried along where the caller has it: only
+    e₁ is integrated then (a path integrated alongside in double precision can leave the true one, as near a
+    separatrix).  ``method`` is solve_ivp's ("LSODA" where the equations are stiff); ``jac(t, y)`` is ∂f/∂y
+    where the caller has it in closed form (default: central differences, :func:`jacobian`).  e₁ does not depend on
+    dt, so with a ``cache_key`` that determines ``f`` (e.g. the scenario's parameters) the dense solution is
+    kept and reused for every dt of a sweep.
     """
     times = np.asarray(times, dtype=float)
-    key = None if cache_key is None else (cache_key, scheme, velocity_only, n_pos,
+    key = None if cache_key is None else (cache_key, scheme, velocity_only, n_pos, motion is not None, method,
                                           tuple(np.asarray(y0, float).tolist()), tuple(breakpoints or ()))
     cached = _DENSE.get(key) if key is not None else None
     if cached is None or cached[0] < times[-1]:
-        cached = (float(times[-1]), _solve_dense(f, y0, float(times[-1]), n_pos, breakpoints, scheme, velocity_only))
+        cached = (float(times[-1]), _solve_dense(f, y0, float(times[-1]), n_pos, breakpoints, scheme, velocity_only,
+                                                 motion, method, jac))
         if key is not None:
             _DENSE[key] = cached
-    out = np.empty((len(times), len(y0)))
+    n = len(y0)
+    out = np.empty((len(times), n))
     for a, b, sol in cached[1]:
         inside = (times >= a) & (times <= b)
         if inside.any():
-            out[inside] = sol(times[inside]).T[:, len(y0):]
+            out[inside] = sol(times[inside]).T[:, -n:]
     return out
 
 
 def _solve_dense(f: Rhs, y0: NDArray[np.float64], t_end: float, n_pos: int, breakpoints: list[float] | None,
-                 scheme: str, velocity_only: bool) -> list:
-    """Piecewise dense solutions [(a, b, sol)] of (y, e₁) between the breakpoints."""
+                 scheme: str, velocity_only: bool, motion: Callable[[float], NDArray[np.float64]] | None = None,
+                 method: str = "DOP853", jac: Callable | None = None) -> list:
+    """Piecewise dense solutions [(a, b, sol)] of (y, e₁) (of e₁ alone along a given ``motion``) between the
+    breakpoints."""
     cx, cv = SCHEMES[scheme]
     n = len(y0)
 
     def rhs(t, z):
-        y, e = z[:n], z[n:]
+        y, e = (motion(t), z) if motion is not None else (z[:n], z[n:])
         fy = f(t, y)
-        J = jacobian(f, t, y)
+        J = jacobian(f, t, y) if jac is None else jac(t, y)
         ydot_dot = J @ fy  # d/dt f(y(t)) on a smooth piece
         src = np.empty(n)
         if velocity_only:
@@ -98,17 +111,54 @@ def _solve_dense(f: Rhs, y0: NDArray[np.float64], t_end: float, n_pos: int, brea
         else:
             src[:n_pos] = cx * fy[n_pos:]  # a
             src[n_pos:] = cv * ydot_dot[n_pos:]  # ȧ
-        return np.concatenate([fy, J @ e + src])
+        return J @ e + src if motion is not None else np.concatenate([fy, J @ e + src])
 
+    block_jac = None  # for an implicit method's Newton iterations: diag(J, J) (the coupling y → e₁ is one way)
+    if jac is not None and method not in EXPLICIT:
+        block_jac = ((lambda t, z: jac(t, motion(t))) if motion is not None
+                     else (lambda t, z: np.kron(np.eye(2), jac(t, z[:n]))))
     edges = sorted({0.0, t_end, *[b for b in (breakpoints or []) if 0 < b < t_end]})
-    z = np.concatenate([np.asarray(y0, float), np.zeros(n)])
+    z = np.zeros(n) if motion is not None else np.concatenate([np.asarray(y0, float), np.zeros(n)])
     pieces = []
     for a, b in zip(edges[:-1], edges[1:]):
         # e₁ only sets a tolerance: 1e-9 relative is ample
-        sol = solve_ivp(rhs, (a, b), z, method="DOP853", rtol=1e-9, atol=1e-12, dense_output=True)
-        pieces.append((a, b, sol.sol))
-        z = sol.y[:, -1]
+        sol, z = solve_piece(rhs, a, b, z, method, rtol=1e-9, atol=1e-12, jac=block_jac,
+                             what="the variational equation for e₁")
+        pieces.append((a, b, sol))
     return pieces
+
+
+def solve_piece(fun: Rhs, a: float, b: float, y0: NDArray[np.float64], method: str = "DOP853", rtol: float = 1e-9,
+                atol: float = 1e-12, jac: Callable | None = None, what: str = "the ODE"
+                ) -> tuple[Piece, NDArray[np.float64]]:
+    """solve_ivp of y' = fun(t, y) over one smooth piece [a, b]: (the dense solution as a function of t, y(b)).
+
+    Solved in the piece's own time τ = t − a: a stiff solver's first steps after a late start a can be
+    shorter than the spacing of the floats at a, so that its times repeat (LSODA's then do) and its dense
+    output is refused ("ts must be strictly increasing").  A stage at b is evaluated just before b: b's own
+    right-hand side is the next piece's (a thruster switched at b), which would straddle the last step.
+    """
+    b_in = float(np.nextafter(b, a))
+
+    def at(tau: float) -> float:
+        return min(a + tau, b_in)
+
+    kw = {} if jac is None or method in EXPLICIT else {"jac": lambda tau, y: jac(at(tau), y)}
+    sol = solve_ivp(lambda tau, y: fun(at(tau), y), (0.0, b - a), y0, method=method, rtol=rtol, atol=atol,
+                    dense_output=True, **kw)
+    if not sol.success:
+        raise ValueError(f"{what} failed on [{a:g}, {b:g}] s ({method}): {sol.message}")
+    return Piece(a, sol.sol), sol.y[:, -1]
+
+
+class Piece:
+    """A piece's dense solution as a function of t (solved in τ = t − a); ``ts`` its solver's step times."""
+
+    def __init__(self, a: float, dense) -> None:
+        self.a, self._dense, self.ts = a, dense, a + dense.ts
+
+    def __call__(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self._dense(np.asarray(t, dtype=float) - self.a)
 
 
 def leading_errors(f: Rhs, y0: NDArray[np.float64], times: NDArray[np.float64], n_pos: int,

@@ -18,7 +18,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from comparisons import theory
 from comparisons.criteria import criterion, traj_array
@@ -99,6 +98,40 @@ def rigid2d_rhs(params: dict, on: set[str]) -> Callable:
     return f
 
 
+def rigid2d_jac(params: dict, on: set[str]) -> Callable:
+    """∂f/∂y of :func:`rigid2d_rhs` (1/s): the drags −k/m, −k/I on the diagonal, ẋ = v, and ∂(R(Ω)F/m)/∂Ω."""
+    m, I, k = params["mass"], params["inertia"], params["kd"]
+    table = _table(params)
+    F0, F1 = np.array([table[e][1] for e in sorted(on)]).reshape(-1, 2).sum(axis=0)
+
+    def jac(t, y):
+        c, s = math.cos(y[2]), math.sin(y[2])
+        J = np.zeros((6, 6))
+        J[0, 3] = J[1, 4] = J[2, 5] = 1.0
+        J[3, 3] = J[4, 4] = -k / m
+        J[5, 5] = -k / I
+        J[3, 2], J[4, 2] = (-s * F0 - c * F1) / m, (c * F0 - s * F1) / m
+        return J
+
+    return jac
+
+
+#: an explicit solver needs at least (drag rate × span)/3.3 steps, its stability bound on the real axis
+#: (DOP853's); beyond this many drag time constants in a run LSODA (which switches to implicit BDF where the
+#: problem is stiff) takes steps set by accuracy alone
+STIFF_SPAN = 100.0
+
+
+def stiffness(params: dict, span: float) -> float:
+    """The drag's time constants in ``span`` seconds: max(k/m, k/I)·span."""
+    return max(params["kd"] / params["mass"], params["kd"] / params["inertia"]) * span
+
+
+def ode_method(params: dict, span: float) -> str:
+    """solve_ivp's method for the body over ``span``: DOP853, or LSODA beyond :data:`STIFF_SPAN`."""
+    return "LSODA" if stiffness(params, span) > STIFF_SPAN else "DOP853"
+
+
 def segments(params: dict, T: float) -> list[tuple[float, float, set[str]]]:
     """[(a, b, thrusters on)] covering [0, T], cut wherever the schedule switches."""
     cuts = sorted({0.0, T, *[c for seg in params["schedule"] for c in (seg["start"], seg["end"]) if 0 < c < T]})
@@ -118,6 +151,19 @@ def rhs_at(params: dict) -> Callable:
     return f
 
 
+def jac_at(params: dict) -> Callable:
+    """∂f/∂y with the thrusters switched by the schedule (:func:`rigid2d_jac`, one per thruster set)."""
+    cache: dict[frozenset, Callable] = {}
+
+    def jac(t, y):
+        on = frozenset(on_at(params["schedule"], t))
+        if on not in cache:
+            cache[on] = rigid2d_jac(params, set(on))
+        return cache[on](t, y)
+
+    return jac
+
+
 def _y0(p: dict) -> np.ndarray:
     return np.array([*p["x0"], p["angle0"], *p["v0"], p["omega0"]], dtype=float)
 
@@ -134,8 +180,8 @@ def _truth(req: Request, series: np.ndarray) -> Truth:
     p = req.params
     t = req.sample_times()
     breaks = [a for a, _, _ in segments(p, req.duration)[1:]]
-    e1 = theory.leading_error(rhs_at(p), _y0(p), t, n_pos=3, breakpoints=breaks,
-                              cache_key=("rigid2d", params_key(p))) + late_switch_error(req)
+    e1 = theory.leading_error(rhs_at(p), _y0(p), t, n_pos=3, breakpoints=breaks, cache_key=("rigid2d", params_key(p)),
+                              method=ode_method(p, req.duration), jac=jac_at(p)) + late_switch_error(req)
     e2 = second_order_error(p, t)
     scale = float(np.abs(series).max())
 
@@ -181,7 +227,8 @@ def second_order_error(params: dict, times: np.ndarray) -> np.ndarray:
     Where e₁ vanishes (kd = 0 with a constant torque from rest: the angle's first-order error exactly
     cancels the one of turning the thrust) the error is dt²·e₂, which the first-order tolerance alone
     would miss.  Integrated by LSODA at rtol 1e-6 (it only sizes a tolerance; the drag may be stiff),
-    piecewise between the thruster switches, kept per parameters like the ODE."""
+    piecewise between the thruster switches (each in its own time, :func:`comparisons.theory.solve_piece`),
+    kept per parameters like the ODE."""
     key = params_key(params)
     T = float(times[-1])
     cached = _E2_CACHE.get(key)
@@ -220,14 +267,33 @@ def second_order_error(params: dict, times: np.ndarray) -> np.ndarray:
 
             return rhs
 
-        z = np.concatenate([_y0(params), np.zeros(12)])
-        pieces = []
-        for a, b, on in segments(params, T):
-            if b - a <= 1e-12 * T:  # a sliver between two switches: nothing happens in it
-                continue
-            sol = solve_ivp(rhs_for(on), (a, b), z, method="LSODA", rtol=1e-6, atol=1e-10, dense_output=True)
-            pieces.append((a, b, sol.sol))
-            z = sol.y[:, -1]
+        def jac_for(on):  # where stiff, the block diagonal diag(J, J, J) of the Jacobian for BDF's Newton
+            if ode_method(params, T) == "DOP853":  # iterations: the coupling is one way (y → e₁ → e₂), so
+                return None  # they converge as with the whole Jacobian
+            jac = rigid2d_jac(params, on)
+            return lambda t, z: np.kron(np.eye(3), jac(t, z[:6]))
+
+        def solve(atol_e):
+            z = np.concatenate([_y0(params), np.zeros(12)])
+            atol = np.concatenate([np.full(12, 1e-10), np.full(6, atol_e)])
+            pieces, peak = [], 0.0
+            for a, b, on in segments(params, T):
+                if b - a <= 1e-12 * T:  # a sliver between two switches: nothing happens in it
+                    continue
+                sol, z = theory.solve_piece(rhs_for(on), a, b, z, "LSODA", rtol=1e-6, atol=atol, jac=jac_for(on),
+                                            what="the second-order error e₂")
+                pieces.append((a, b, sol))
+                peak = max(peak, float(np.abs(sol(sol.ts)[12:]).max()))  # at its steps: they resolve it
+            return pieces, peak
+
+        # e₂'s sources hold r²-fold derivatives of the drag: where it is stiff their rounding noise, far above
+        # 1e-10, would pass for error and shrink the steps to nothing (k/I = 1e5: 2e5 steps); there e₂ is
+        # first found to 1e-2, then to 1e-6 of its own size (e₂ only sizes the dt² term of a tolerance)
+        if ode_method(params, T) == "DOP853":
+            pieces, _ = solve(1e-10)
+        else:
+            pieces, peak = solve(max(1e-10, 1e-2 * solve(1.0)[1]))
+            pieces, _ = solve(max(1e-10, 1e-6 * peak))
         cached = _E2_CACHE[key] = (T, pieces)
     out = np.zeros((len(times), 6))
     for a, b, sol in cached[1]:
@@ -290,21 +356,22 @@ def late_switch_error(req: Request) -> np.ndarray:
 
 def _carried(params: dict, b: float, y_b: np.ndarray, delta: np.ndarray, times: np.ndarray) -> np.ndarray:
     """δ(t) for t in ``times`` (≥ b) from δ(b) = delta by δ' = J(y(t)) δ along the exact motion from y(b)."""
-    f = rhs_at(params)
+    f, jac = rhs_at(params), jac_at(params)
 
     def rhs(t, z):
-        return np.concatenate([f(t, z[:6]), theory.jacobian(f, t, z[:6]) @ z[6:]])
+        return np.concatenate([f(t, z[:6]), jac(t, z[:6]) @ z[6:]])
 
     cuts = sorted({b, float(times[-1]), *[c for seg in params["schedule"] for c in (seg["start"], seg["end"])
                                           if b < c < times[-1]]})
     z = np.concatenate([y_b, delta])
     out = np.empty((len(times), 6))
     for a, e in itertools.pairwise(cuts):
-        sol = solve_ivp(rhs, (a, e), z, method="DOP853", rtol=1e-9, atol=1e-12, dense_output=True)
+        sol, z_end = theory.solve_piece(rhs, a, e, z, ode_method(params, float(times[-1])), rtol=1e-9, atol=1e-12,
+                                        what="the late switch's error")
         inside = (times >= a) & (times <= e)
         if inside.any():
-            out[inside] = sol.sol(times[inside]).T[:, 6:]
-        z = sol.y[:, -1]
+            out[inside] = sol(times[inside]).T[:, 6:]
+        z = z_end
     if len(cuts) == 1:  # every time is b itself
         out[:] = delta
     return out
@@ -380,7 +447,8 @@ _ODE_CACHE: dict[tuple[str, float], tuple[float, list]] = {}
 
 
 def rigid2d_ode(params: dict, t: np.ndarray, rtol: float = 1e-12) -> np.ndarray:
-    """The rigid body ODE solved piecewise between thruster switches with DOP853 at rtol 1e-12.
+    """The rigid body ODE solved piecewise between thruster switches at rtol 1e-12, by DOP853 or, where the
+    drag is stiff, LSODA with the exact Jacobian (:func:`ode_method`).
 
     The dense solution depends on the parameters only, so it is kept and reused for every dt."""
     key = (params_key(params), rtol)
@@ -388,11 +456,11 @@ def rigid2d_ode(params: dict, t: np.ndarray, rtol: float = 1e-12) -> np.ndarray:
     if cached is None or cached[0] < t[-1]:
         y = _y0(params)
         pieces = []
+        method = ode_method(params, float(t[-1]))
         for a, b, on in segments(params, float(t[-1])):
-            sol = solve_ivp(rigid2d_rhs(params, on), (a, b), y, method="DOP853", rtol=rtol, atol=rtol * 1e-2,
-                            dense_output=True)
-            pieces.append((a, b, sol.sol))
-            y = sol.y[:, -1]
+            sol, y = theory.solve_piece(rigid2d_rhs(params, on), a, b, y, method, rtol=rtol, atol=rtol * 1e-2,
+                                        jac=rigid2d_jac(params, on), what="the rigid body ODE")
+            pieces.append((a, b, sol))
         cached = _ODE_CACHE[key] = (float(t[-1]), pieces)
     out = np.empty((len(t), 6))
     for a, b, sol in cached[1]:
@@ -402,13 +470,25 @@ def rigid2d_ode(params: dict, t: np.ndarray, rtol: float = 1e-12) -> np.ndarray:
     return out
 
 
+def _solver_note(req: Request) -> str:
+    """Which solver the tolerances' variational equations (and the ODE truth) used, and why."""
+    k = stiffness(req.params, req.duration)
+    if ode_method(req.params, req.duration) != "DOP853":
+        return (f"the drag is stiff (max(k/m, k/I)·T = {k:.3g} > {STIFF_SPAN:g} time constants): the equations are"
+                " integrated by LSODA (implicit BDF where stiff)")
+    return f"the equations are integrated by DOP853 (max(k/m, k/I)·T = {k:.3g} ≤ {STIFF_SPAN:g}: not stiff)"
+
+
 def closed_form_truth(req: Request) -> Truth:
-    return _truth(req, rigid2d_closed(req.params, req.sample_times()))
+    tr = _truth(req, rigid2d_closed(req.params, req.sample_times()))
+    if ode_method(req.params, req.duration) != "DOP853":
+        tr.notes.append(f"the closed form; for the tolerances {_solver_note(req)}")
+    return tr
 
 
 def ode_truth(req: Request) -> Truth:
     tr = _truth(req, rigid2d_ode(req.params, req.sample_times()))
-    tr.notes.append("no closed form: DOP853 at rtol 1e-12, piecewise between engine switches"
+    tr.notes.append(f"no closed form: the ODE at rtol 1e-12, piecewise between thruster switches; {_solver_note(req)}"
                     " (checked against the closed form on hovercraft_straight in the tests)")
     return tr
 

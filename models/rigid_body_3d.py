@@ -1,9 +1,10 @@
 """Torque-free rotation of a 3D rigid body (slides §1.5: H = Iω, Στ = Iα, Euler's equations).
 
 Body frame with principal axes I = diag(I₁, I₂, I₃): Iω̇ = −ω × Iω.  Truth: the Jacobi-elliptic
-solution (:mod:`comparisons.elliptic`) where it applies and is accurate (three distinct moments, not a
-steady spin, away from the separatrix and a symmetric body: :func:`elliptic_why_not`), else the ODE by DOP853 at
-rtol 1e-12 (:class:`OdeMotion`); kinetic energy and the world angular momentum are constant.
+solution (:mod:`comparisons.elliptic`, accurate up to the separatrix) where there is one (three distinct
+moments, not a steady spin: :func:`elliptic_why_not`), else the ODE by DOP853 at rtol 1e-12
+(:class:`OdeMotion`); kinetic energy and the world angular momentum are constant.  Near the middle axis the
+lecture scheme's motion is judged as far as its first-order error theory reaches (:mod:`models.rigid_body_3d_truths`).
 The body is the scenario's uniform box; its inertia is derived once by the harness.  Grading reads the
 ratios of the moments back from an answer's ω (:mod:`models.rigid_body_3d_constants`).
 """
@@ -43,169 +44,19 @@ from .common import (
     vec_err,
 )
 from .rigid_body_3d_constants import read_ratios
+from .rigid_body_3d_truths import (  # noqa: F401 - the truths, importable from the model's module
+    OdeMotion,
+    elliptic_why_not,
+    euler_rhs,
+    first_order_energy_gain,
+    judged_until,
+    torque_free,
+    torque_free_flips,
+    torque_free_ode,
+    window,
+)
 
 VEC3 = (3,)
-
-
-def euler_rhs(inertia: Any):
-    """Torque-free Euler equations ω̇ = I⁻¹(−ω × Iω) in the body frame (rad/s²)."""
-    I = np.asarray(inertia, dtype=float)
-
-    def f(_t, w):
-        return np.array([(I[1] - I[2]) * w[1] * w[2] / I[0], (I[2] - I[0]) * w[2] * w[0] / I[1],
-                         (I[0] - I[1]) * w[0] * w[1] / I[2]])
-
-    return f
-
-
-#: the elliptic solution is used where its inputs lose at most this much to cancellation (relative)
-ELLIPTIC_CANCELLATION = 1e-8
-
-
-def elliptic_why_not(inertia: Any, omega0: Any) -> str | None:
-    """None where :func:`comparisons.elliptic.solve` is accurate for (I, ω₀), else why not.
-
-    It needs three distinct moments.  It forms H² − 2T·Iᵢ term by term (:func:`comparisons.elliptic.excess`):
-    for the largest and smallest moments every term has one sign, so the amplitudes and λ are accurate even
-    near a steady spin about those axes; the middle axis's mixes signs, and its relative accuracy
-    ε·Σ|terms|/|H² − 2T·I_b| is how well the side of the separatrix and 1 − m are known (m near 1 also
-    loses ε/(1 − m) to its own rounding).  The moment gaps are known to ε·I_max/gap (a near-symmetric
-    body).  Where the largest of these losses exceeds :data:`ELLIPTIC_CANCELLATION` the ODE is the truth.
-    """
-    I, w = np.asarray(inertia, dtype=float), np.asarray(omega0, dtype=float)
-    if len(set(I.tolist())) != 3:
-        return "two principal moments are equal (a symmetric body precesses: no Jacobi-elliptic solution)"
-    lo, mid, hi = (int(i) for i in np.argsort(I))
-    d = {i: elliptic.excess(I, w, i) for i in (lo, hi)}  # H² − 2T·Iᵢ, each of one sign
-    if 0 in d.values():
-        return "a steady spin about a principal axis (the elliptic amplitudes are 0)"
-    terms = I * w * w * (I - I[mid])
-    d_mid = abs(float(np.sum(terms)))
-    gaps = [abs(I[i] - I[j]) for i in range(3) for j in range(i)]
-    eps = np.finfo(float).eps
-    side = eps * float(np.sum(np.abs(terms))) / d_mid if d_mid > 0 else math.inf
-    near_one = 0.0
-    if math.isfinite(side):
-        a, c = (lo, hi) if float(np.sum(terms)) > 0 else (hi, lo)
-        # 1 − m = (I_c − I_a)(H² − 2T·I_b) / ((I_c − I_b)(H² − 2T·I_a)) (Landau & Lifshitz §37's m)
-        one_minus_m = abs((I[c] - I[a]) * d_mid / ((I[c] - I[mid]) * d[a]))
-        near_one = eps / one_minus_m if one_minus_m > 0 else math.inf
-    loss = max(side, near_one, eps * float(I.max()) / min(gaps))
-    if loss > ELLIPTIC_CANCELLATION:
-        return (f"its inputs cancel to {loss:.2g} relative (ω₀ near the separatrix, a spin about the middle axis,"
-                " or a near-symmetric body)")
-    return None
-
-
-class OdeMotion:
-    """Torque-free ω(t) by DOP853 at rtol 1e-12, with the interface of the elliptic solution: ``omega(t)``,
-    ``energy``, ``momentum``, ``flip_times(T)`` (the strict sign changes of the middle component, located
-    on the dense solution by brentq).
-
-    Euler's equations are homogeneous quadratic, ω̇ = Q(ω), so ω(t) = s·u(s·t) with s = |ω₀| and u the
-    solution from the unit vector ω₀/s: the solver works on numbers of order one (atol 1e-15) whatever
-    the spin (a tiny ω₀ otherwise makes every error estimate 0/0)."""
-
-    def __init__(self, inertia: Any, omega0: Any, t_end: float) -> None:
-        from scipy.integrate import solve_ivp
-        from scipy.optimize import brentq
-
-        I, w0 = np.asarray(inertia, dtype=float), np.asarray(omega0, dtype=float)
-        self._s = float(np.linalg.norm(w0))
-        sol = solve_ivp(euler_rhs(I), (0.0, self._s * t_end), w0 / self._s, method="DOP853", rtol=1e-12,
-                        atol=1e-15, dense_output=True)
-        if not sol.success:
-            raise ValueError(f"the torque-free ODE failed: {sol.message}")
-        self._sol = sol.sol
-        self.energy = 0.5 * float(np.sum(I * w0**2))
-        self.momentum = float(np.linalg.norm(I * w0))
-        mid = int(np.argsort(I)[1])
-        grid = np.unique(np.concatenate([sol.t, 0.5 * (sol.t[1:] + sol.t[:-1])]))
-        ub = self._sol(grid)[mid]
-        self._flips = np.array([brentq(lambda x: self._sol(x)[mid], grid[i], grid[i + 1], xtol=1e-15)
-                                for i in np.nonzero(ub[:-1] * ub[1:] < 0)[0]]) / self._s
-
-    def omega(self, t_s: Any) -> np.ndarray:
-        return self._s * self._sol(self._s * np.atleast_1d(np.asarray(t_s, dtype=float))).T
-
-    def flip_times(self, t_end: float) -> np.ndarray:
-        return self._flips[(self._flips > 0) & (self._flips <= t_end)]
-
-
-def _motion(req: Request, general: bool):
-    I, w0 = req.params["inertia_diagonal"], req.params["omega0"]
-    return OdeMotion(I, w0, req.duration) if general else elliptic.solve(I, w0)
-
-
-def torque_free(req: Request, general: bool = False) -> Truth:
-    """ω(t) from the Jacobi-elliptic solution (``general``: the ODE, :class:`OdeMotion`); kinetic energy and
-    world angular momentum are constant."""
-    p = req.params
-    I = np.asarray(p["inertia_diagonal"], dtype=float)
-    sol = _motion(req, general)
-    t = req.sample_times()
-    w = sol.omega(t)
-    e1 = theory.leading_error(euler_rhs(I), np.asarray(p["omega0"], float), t, n_pos=0, velocity_only=True,
-                              cache_key=("torque_free", params_key(p)))
-    scale = float(np.abs(w).max())
-    # δT = Σ Iᵢωᵢδωᵢ ≤ |Iω|·|δω| and |Iω| = |H| is constant: relative drift ≤ 2|H|·|δω|/(2T).
-    e1n = np.linalg.norm(e1, axis=1)
-    omega_tol = first_order_tolerance(float(e1n.max()), req.dt, req.steps, scale, "ω over the run")
-    drift_bound = 2 * sol.momentum * float(e1n.max()) * req.dt / (2 * sol.energy)
-    return Truth(
-        values={"final_angular_velocity": w[-1].tolist(), "kinetic_energy_drift": 0.0, "angular_momentum_drift": 0.0,
-                "flip_times": sol.flip_times(req.duration).tolist()},
-        series={"omega_body": w},
-        sample_bounds={"omega_body": first_order_sample_bounds(e1n, req.dt, req.steps, scale)},
-        tolerances={
-            "omega_error_max": omega_tol,
-            "kinetic_energy_drift": Tolerance(
-                theory.REMAINDER_ALLOWANCE * drift_bound + theory.roundoff(req.steps, 1.0),
-                "relative energy drift ≤ 2|H|·|δω|/(2T), with |δω| the leading ω error of a first-order method"),
-        },
-        notes=["the torque-free ODE by DOP853 at rtol 1e-12 (checked against an independent integration in"
-               " tests/test_truths_everywhere.py)" if general else
-               f"Jacobi elliptic solution, m = {sol.m:.6g}, period {sol.period():.6g} s"])
-
-
-def torque_free_ode(req: Request) -> Truth:
-    """The general truth: :func:`torque_free` with ω(t) from the ODE, where the elliptic solution does not
-    apply (:func:`elliptic_why_not`)."""
-    return torque_free(req, general=True)
-
-
-def torque_free_flips(req: Request, general: bool = False) -> Truth:
-    """The torque-free truth plus a flip-time tolerance from the same e₁(t) (δω ≈ dt·e₁).
-
-    At a true flip t_f the middle component crosses zero with slope s_f = ω̇_mid(t_f); an error δω_mid
-    shifts the crossing by |δω_mid| / |s_f| ≤ dt |e₁(t_f)| / |s_f|.  The crossings are found by linear
-    interpolation between samples h apart, which errs by ≤ h² max|ω̈_mid| / (8 |s_f|).  The factor 1.25
-    is :data:`comparisons.theory.REMAINDER_ALLOWANCE` for the O(dt²) remainder.
-    """
-    tr = torque_free(req, general)
-    p = req.params
-    I = np.asarray(p["inertia_diagonal"], dtype=float)
-    sol = _motion(req, general)
-    f = euler_rhs(I)
-    flips = sol.flip_times(req.duration)
-    if len(flips):
-        mid = int(np.argsort(I)[1])
-        e1_f = np.linalg.norm(theory.leading_error(f, np.asarray(p["omega0"], float), np.concatenate([[0.0], flips]),
-                                                   n_pos=0, velocity_only=True,
-                                                   cache_key=("torque_free", params_key(p)))[1:], axis=1)
-        w_f = sol.omega(flips)
-        slope = np.abs(np.array([f(0.0, wi)[mid] for wi in w_f]))
-        # max |ω̈_mid| over the run from second differences of the exact solution on a fine grid
-        h = req.dt * req.sample_stride
-        fine = np.linspace(0.0, req.duration, max(2001, int(req.duration / 1e-3)))
-        w_fine = sol.omega(fine)[:, mid]
-        wpp_max = float(np.max(np.abs(np.diff(w_fine, 2)))) / (fine[1] - fine[0]) ** 2
-        bound = float(np.max(theory.REMAINDER_ALLOWANCE * req.dt * e1_f / slope + h * h * wpp_max / (8 * slope)))
-        tr.tolerances["flip_time_error_max"] = Tolerance(
-            bound, "a crossing moves by |δω_mid|/|ω̇_mid| ≤ dt|e₁(t_f)|/|ω̇_mid(t_f)| (×1.25), plus h²·max|ω̈|/(8|ω̇|)"
-                   " for locating it between samples h apart (models.rigid_body_3d)")
-    tr.notes.append("torque_free_flips: the torque-free truth with a flip-time tolerance")
-    return tr
 
 
 # -- quantities from an implementation's own trajectory --------------------------------------------------
@@ -240,8 +91,28 @@ def rotation_invariants(traj: dict, inertia: np.ndarray) -> dict[str, Any]:
     return out
 
 
+def _judged_flips(flips: Any, truth_values: dict) -> list:
+    """The flips up to the truth's judged time (:func:`models.rigid_body_3d_truths.judged_until`)."""
+    t_star = window(truth_values)
+    return [x for x in flips if x <= t_star]
+
+
+def _omega_error_max(i) -> float:
+    """max |ω − ω_true| over the samples up to the truth's judged time (all of them where it judges the run)."""
+    t_star = window(i.truth.values)
+    if not math.isfinite(t_star):
+        return series_err(i.trajectory, i.truth.series, "omega_body")
+    keep = i.request.sample_times() <= t_star
+    traj = i.trajectory
+    if not traj or "omega_body" not in traj or len(traj["omega_body"]) != len(keep):
+        return NAN
+    return series_err({"omega_body": arr(traj["omega_body"])[keep]}, {"omega_body": i.truth.series["omega_body"][keep]},
+                      "omega_body")
+
+
 def _flip_error(i) -> float:
-    flips, true_flips = i.values.get("flip_times", []), i.truth.values["flip_times"]
+    flips, true_flips = _judged_flips(i.values.get("flip_times", []), i.truth.values), i.truth.values["flip_times"]
+    true_flips = _judged_flips(true_flips, i.truth.values)
     n = min(len(flips), len(true_flips))
     if n and len(flips) == len(true_flips):
         return float(np.max(np.abs(arr(flips[:n]) - arr(true_flips[:n]))))
@@ -273,13 +144,7 @@ def lecture_energy_drift(inertia: Any, omega0: Any, duration: float, dt: float) 
     (dt/2)∫ω̇ᵀIω̇ dt + O(dt²) (evaluated along the exact Jacobi-elliptic motion).
     """
     I = np.asarray(inertia, dtype=float)
-    sol = elliptic.solve(I, omega0)
-    t = np.linspace(0.0, duration, max(2001, int(duration / 5e-3)))
-    f = euler_rhs(I)
-    wd = np.array([f(0.0, w) for w in sol.omega(t)])
-    g = np.sum(I * wd * wd, axis=1)
-    integral = float(np.sum(0.5 * (g[1:] + g[:-1]) * np.diff(t)))
-    return dt * integral / (2 * sol.energy)
+    return float(first_order_energy_gain(elliptic.solve(I, omega0), I, np.array([duration]), dt)[-1])
 
 
 def conservation(hc, request, rec, traj):
@@ -305,12 +170,16 @@ def conservation(hc, request, rec, traj):
 def flip_times(hc, request, rec, traj):
     """finite; as many flips as the exact motion, each within flip_fraction of the time between flips."""
     frac = float(hc.get("flip_fraction", 0.05))
-    got = list(rec.get("values", {}).get("flip_times", []))
     if "truth" in rec:
+        judged = rec["truth"]
         want = list(rec["truth"].get("flip_times", []))
     else:  # a probe without the truth: the exact flips from the Jacobi-elliptic solution (cheap)
-        want = elliptic.solve(request.params["inertia_diagonal"], request.params["omega0"]).flip_times(
-            request.duration).tolist()
+        I = np.asarray(request.params["inertia_diagonal"], dtype=float)
+        sol = elliptic.solve(I, request.params["omega0"])
+        want = sol.flip_times(request.duration).tolist()
+        judged = {"judged_until": judged_until(sol, I, request.dt, request.duration)[0]}
+    # as many as the exact motion up to where the lecture scheme's motion is predicted (the truth's window)
+    got, want = _judged_flips(rec.get("values", {}).get("flip_times", []), judged), _judged_flips(want, judged)
     m = {"flips": float(len(got)), "flips_exact": float(len(want))}
     out = [criterion("flip_count", float(len(got)), float(len(want)), len(got) == len(want),
                      "as many middle-axis sign changes as the exact motion")]
@@ -351,13 +220,15 @@ class RigidBody3D(ModelSpec):
         Metric("omega_error_final", "rad/s", "|ω_body − ω_true| at the final time",
                lambda i: vec_err(i.values.get("final_angular_velocity"), i.truth.values["final_angular_velocity"]),
                value_keys=("final_angular_velocity",)),
-        Metric("omega_error_max", "rad/s", "max over the samples of |ω_body − ω_true|",
-               lambda i: series_err(i.trajectory, i.truth.series, "omega_body"), series="omega_body"),
+        Metric("omega_error_max", "rad/s", "max over the samples of |ω_body − ω_true| (up to the truth's"
+               " judged_until where it has one)",
+               _omega_error_max, series="omega_body"),
         Metric("kinetic_energy_drift", "1", "max over the run of |T(t) − T(0)| / T(0)",
                lambda i: float(i.values.get("kinetic_energy_drift", NAN))),
         Metric("angular_momentum_drift", "1", "max over the run of |H(t) − H(0)| / |H(0)| (world frame)",
                lambda i: float(i.values.get("angular_momentum_drift", NAN))),
-        Metric("flip_time_error_max", "s", "max |t_flip − t_flip,true| over the flips both show", _flip_error),
+        Metric("flip_time_error_max", "s", "max |t_flip − t_flip,true| over the flips both show (up to the"
+               " truth's judged_until where it has one)", _flip_error),
     )
     primary = ("omega_error_max", 1e-3)
     plot = Plot("omega_body", "ω_y in the body frame (rad/s)", index=1, feedback=("omega_body",),

@@ -1,0 +1,312 @@
+"""The torque-free body's truths (:mod:`models.rigid_body_3d`): ω(t), the flips, and the tolerances of the
+lecture's scheme (explicit Euler on ω, §1.5) with how long its first-order error theory holds.
+
+ω(t) is the Jacobi-elliptic solution (:mod:`comparisons.elliptic`, its parameters from the exact invariants,
+so it holds up to the separatrix) wherever there is one: three distinct moments and not a steady spin
+(:func:`elliptic_why_not`); elsewhere the ODE by DOP853 at rtol 1e-12 (:class:`OdeMotion`: a symmetric body
+precesses, a steady spin stays).  The tolerances come from e₁, the first-order error carried along that
+exact motion (:func:`comparisons.theory.leading_error`).
+
+Where first-order theory stops
+==============================
+
+Near the middle axis the motion is decided by D_b = H² − 2T·I_b = Σⱼ Iⱼ(Iⱼ − I_b)ωⱼ²: each pass by the axis
+lasts about ln(1/|D_b|)/|λ|, so a scheme whose D_b is off by a fraction x of it passes ln(1 + x)/|λ| early or
+late, and a first-order error theory (linear in x) holds while x is small — ln(1 + x) is within the ×1.25
+remainder allowance of x for |x| ≤ 1/3 (:data:`D_B_FRACTION`).  Two things move the lecture scheme's D_b:
+
+- its first-order error: since D_b is conserved, d/dt(∇D_b·e₁) = ∇D_b·(−½ω̈) = Σⱼ Iⱼ(Iⱼ − I_b)ω̇ⱼ², so
+  δD_b(t) = dt·∫₀ᵗ Σⱼ Iⱼ(Iⱼ − I_b)ω̇ⱼ² (the sum of the exact per-step change dt²·Σⱼ Iⱼ(Iⱼ − I_b)fⱼ²);
+- rounding: each step rounds ωⱼ by a few ulps, moving D_b by up to 4 ε·Σⱼ Iⱼ|Iⱼ − I_b|ωⱼ² (the harness's
+  4 ε per step, :func:`comparisons.theory.roundoff`), (4 ε/dt)·∫₀ᵗ Σⱼ Iⱼ|Iⱼ − I_b|ωⱼ² in all.  Near the axis
+  the sum is small; during a flip it is of the order of H²: so within 1e-5 or so of the middle axis, double
+  precision itself cannot carry D_b through one flip (ω₀ = (1e-8, 4, 1e-8): D_b = 2.4e-18 kg²m⁴/s², the
+  rounding of one flip about 1e-12).
+
+Both are evaluated at each closest approach to the axis (:meth:`comparisons.elliptic.TorqueFreeSolution.
+passage_times`).  At the first where they exceed |D_b|/3 the scheme's later motion is not predicted to first
+order: the truth judges ω, the flips and the energy up to halfway between the flip before that pass and
+the pass (``judged_until``, where the paths of D_b and D_b(1 + x) have not yet parted) and says so.  Before
+it, the first pass's own time is set by ω₀ alone, which every implementation is given exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from comparisons import elliptic, theory
+from pbm.model import Tolerance, Truth
+from pbm.protocol import Request
+
+from .common import first_order_sample_bounds, first_order_tolerance, params_key
+
+#: the first-order theory holds while the scheme's drift of D_b stays within this fraction of it (above)
+D_B_FRACTION = 1 / 3
+#: quadrature points per period of ω² (the integrals along the exact motion)
+PER_PERIOD = 4096
+
+
+def euler_rhs(inertia: Any):
+    """Torque-free Euler equations ω̇ = I⁻¹(−ω × Iω) in the body frame (rad/s²)."""
+    I = np.asarray(inertia, dtype=float)
+
+    def f(_t, w):
+        return np.array([(I[1] - I[2]) * w[1] * w[2] / I[0], (I[2] - I[0]) * w[2] * w[0] / I[1],
+                         (I[0] - I[1]) * w[0] * w[1] / I[2]])
+
+    return f
+
+
+def euler_jacobian(inertia: Any):
+    """∂ω̇/∂ω of :func:`euler_rhs` (1/s): ω̇ᵢ = kᵢω_jω_k with kᵢ = (I_j − I_k)/Iᵢ, (i, j, k) cyclic."""
+    I = np.asarray(inertia, dtype=float)
+    k = (I[[1, 2, 0]] - I[[2, 0, 1]]) / I
+
+    def jac(_t, w):
+        return np.array([[0.0, k[0] * w[2], k[0] * w[1]], [k[1] * w[2], 0.0, k[1] * w[0]],
+                         [k[2] * w[1], k[2] * w[0], 0.0]])
+
+    return jac
+
+
+def euler_rates(inertia: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """ω̇ for the rows of ``w`` (k × 3), rad/s²."""
+    I = inertia
+    return np.column_stack([(I[1] - I[2]) * w[:, 1] * w[:, 2] / I[0], (I[2] - I[0]) * w[:, 2] * w[:, 0] / I[1],
+                            (I[0] - I[1]) * w[:, 0] * w[:, 1] / I[2]])
+
+
+def elliptic_why_not(inertia: Any, omega0: Any) -> str | None:
+    """None where :func:`comparisons.elliptic.solve` applies to (I, ω₀), else why not: it needs three
+    distinct moments and a motion (not a steady spin).  Its parameters come from the exact invariants and its
+    functions from the complementary modulus, so nothing near the separatrix or a near-symmetric body is lost
+    to cancellation."""
+    I, w = np.asarray(inertia, dtype=float), np.asarray(omega0, dtype=float)
+    if len(set(I.tolist())) != 3:
+        return "two principal moments are equal (a symmetric body precesses: no Jacobi-elliptic solution)"
+    if np.count_nonzero(w) <= 1:
+        return "a steady spin about a principal axis (the elliptic amplitudes are 0)"
+    return None
+
+
+class OdeMotion:
+    """Torque-free ω(t) by DOP853 at rtol 1e-12, with the interface of the elliptic solution: ``omega(t)``,
+    ``energy``, ``momentum``, ``flip_times(T)`` (the strict sign changes of the middle component, located
+    on the dense solution by brentq).  Used where there is no elliptic solution: a symmetric body or a steady
+    spin, neither near a separatrix.
+
+    Euler's equations are homogeneous quadratic, ω̇ = Q(ω), so ω(t) = s·u(s·t) with s = |ω₀| and u the
+    solution from the unit vector ω₀/s: the solver works on numbers of order one (atol 1e-15) whatever
+    the spin (a tiny ω₀ otherwise makes every error estimate 0/0)."""
+
+    def __init__(self, inertia: Any, omega0: Any, t_end: float) -> None:
+        from scipy.integrate import solve_ivp
+        from scipy.optimize import brentq
+
+        I, w0 = np.asarray(inertia, dtype=float), np.asarray(omega0, dtype=float)
+        self._s = float(np.linalg.norm(w0))
+        sol = solve_ivp(euler_rhs(I), (0.0, self._s * t_end), w0 / self._s, method="DOP853", rtol=1e-12,
+                        atol=1e-15, dense_output=True)
+        if not sol.success:
+            raise ValueError(f"the torque-free ODE failed: {sol.message}")
+        self._sol = sol.sol
+        self.energy = 0.5 * float(np.sum(I * w0**2))
+        self.momentum = float(np.linalg.norm(I * w0))
+        mid = int(np.argsort(I)[1])
+        grid = np.unique(np.concatenate([sol.t, 0.5 * (sol.t[1:] + sol.t[:-1])]))
+        ub = self._sol(grid)[mid]
+        self._flips = np.array([brentq(lambda x: self._sol(x)[mid], grid[i], grid[i + 1], xtol=1e-15)
+                                for i in np.nonzero(ub[:-1] * ub[1:] < 0)[0]]) / self._s
+
+    def omega(self, t_s: Any) -> np.ndarray:
+        return self._s * self._sol(self._s * np.atleast_1d(np.asarray(t_s, dtype=float))).T
+
+    def omega_at(self, t_s: float) -> np.ndarray:
+        return self._s * self._sol(self._s * t_s)
+
+    def flip_times(self, t_end: float) -> np.ndarray:
+        return self._flips[(self._flips > 0) & (self._flips <= t_end)]
+
+    def passage_times(self, t_end: float) -> np.ndarray:
+        return np.array([])
+
+
+def motion(req: Request, general: bool = False):
+    """The exact motion of the request: the elliptic solution, or (``general``) :class:`OdeMotion`."""
+    I, w0 = req.params["inertia_diagonal"], req.params["omega0"]
+    return OdeMotion(I, w0, req.duration) if general else elliptic.solve(I, w0)
+
+
+def _period(sol) -> float:
+    """The period of ω², 2K/|λ| (inf for a motion without one)."""
+    K = getattr(sol, "K", math.inf)
+    return 2 * K / abs(sol.lam) if math.isfinite(K) else math.inf
+
+
+def orbit(sol, inertia: np.ndarray, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+    """(ω, ω̇) on :data:`PER_PERIOD` points of one period of ω² (or of the run, if shorter): every value the
+    squares of ω and ω̇ take over the run, for their maxima."""
+    period = _period(sol)
+    n = PER_PERIOD if period < t_end else max(PER_PERIOD, int(t_end / 1e-3))
+    w = sol.omega(np.linspace(0.0, min(period, t_end), n + 1))
+    return w, euler_rates(inertia, w)
+
+
+def _integral(sol, inertia: np.ndarray, fn, times: np.ndarray, t_end: float) -> np.ndarray:
+    """∫₀ᵗ fn(ω, ω̇) ds along the exact motion at each t of ``times``, for fn of the squares of ω and ω̇ (rows):
+    those repeat every half period 2K/|λ| of the elliptic solution, so one period is integrated (trapezoid on
+    :data:`PER_PERIOD` points) and repeated; a run shorter than that, or a motion without a period, on its own
+    grid."""
+    period = _period(sol)
+    span = min(period, t_end)
+    s = np.linspace(0.0, span, PER_PERIOD + 1)
+    w = sol.omega(s)
+    g = fn(w, euler_rates(inertia, w))
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (g[1:] + g[:-1]) * np.diff(s))])
+    if span >= t_end:
+        return np.interp(times, s, cum)
+    n = np.floor(times / period)
+    return n * cum[-1] + np.interp(times - n * period, s, cum)
+
+
+def energy_rate(inertia: np.ndarray):
+    """ω̇ᵀIω̇ of each row, J/s² (the lecture scheme gains ½dt·ω̇ᵀIω̇ of energy per second to first order)."""
+    return lambda w, wd: np.sum(inertia * wd * wd, axis=1)
+
+
+def first_order_energy_gain(sol, inertia: np.ndarray, t: np.ndarray, dt: float) -> np.ndarray:
+    """The lecture scheme's relative energy gain at each t to first order, (dt/2T)·∫₀ᵗ ω̇ᵀIω̇: explicit Euler
+    adds exactly ½dt²·fᵀIf each step (ωᵀI f = 0)."""
+    return 0.5 * dt * _integral(sol, inertia, energy_rate(inertia), t, float(t[-1])) / sol.energy
+
+
+def judged_until(sol, inertia: np.ndarray, dt: float, t_end: float) -> tuple[float, str | None]:
+    """(t*, why): the time up to which the lecture scheme's motion at ``dt`` is predicted to first order
+    (the module docstring), and why not beyond it; (t_end, None) where it is to the end."""
+    passes = sol.passage_times(t_end)
+    if not len(passes):
+        return t_end, None
+    I = np.asarray(inertia, dtype=float)
+    b = int(np.argsort(I)[1])
+    wgt = I * (I - I[b])
+    d_b = abs(float(elliptic.excesses(I, sol.omega0)[b]))
+    drift = dt * np.abs(_integral(sol, I, lambda w, wd: wd * wd @ wgt, passes, t_end))
+    rounding = 4 * np.finfo(float).eps / dt * _integral(sol, I, lambda w, wd: w * w @ np.abs(wgt), passes, t_end)
+    over = np.nonzero(drift + rounding > D_B_FRACTION * d_b)[0]
+    if not len(over):
+        return t_end, None
+    j = int(over[0])
+    t_star = float(passes[j] - 0.5 * sol.K / abs(sol.lam))
+    cause = "rounding" if rounding[j] > drift[j] else "its first-order error"
+    why = (f"at its pass by the middle axis at {passes[j]:.6g} s the lecture scheme at dt = {dt:g} s has moved"
+           f" H² − 2T·I_mid = {d_b:.3g} kg²·m⁴/s² by up to {drift[j] + rounding[j]:.2g} (mostly {cause}), more"
+           f" than {D_B_FRACTION:.2g} of it: its later motion is not predicted to first order, so ω, the flips"
+           f" and the energy are judged up to {t_star:.6g} s")
+    return t_star, why
+
+
+def leading_error(req: Request, sol, t: np.ndarray, general: bool) -> np.ndarray:
+    """e₁ of the lecture scheme (explicit Euler on ω: local error −½ω̈dt²) at the times t, carried along the
+    exact motion ``sol`` (kept per parameters for every dt)."""
+    I = np.asarray(req.params["inertia_diagonal"], dtype=float)
+    return theory.leading_error(euler_rhs(I), np.asarray(req.params["omega0"], dtype=float), t, n_pos=0,
+                                velocity_only=True, cache_key=("torque_free", general, params_key(req.params)),
+                                motion=sol.omega_at, jac=euler_jacobian(I))
+
+
+def torque_free(req: Request, general: bool = False) -> Truth:
+    """ω(t) from the Jacobi-elliptic solution (``general``: the ODE, :class:`OdeMotion`); kinetic energy and
+    world angular momentum are constant; the tolerances from e₁ along the exact motion, up to
+    :func:`judged_until`."""
+    p = req.params
+    I = np.asarray(p["inertia_diagonal"], dtype=float)
+    w0 = np.asarray(p["omega0"], dtype=float)
+    sol = motion(req, general)
+    t = req.sample_times()
+    w = sol.omega(t)
+    e1 = leading_error(req, sol, t, general)
+    t_star, why = (req.duration, None) if general else judged_until(sol, I, req.dt, req.duration)
+    inside = t <= t_star
+    scale = float(np.abs(w).max())
+    # δT = Σ Iᵢωᵢδωᵢ ≤ |Iω|·|δω| and |Iω| = |H| is constant: relative drift ≤ 2|H|·|δω|/(2T); beyond t* the
+    # scheme's own gain, ½dt²·fᵀIf per step, at most the exact orbit's largest rate (×1.25) for the rest
+    e1n = np.linalg.norm(e1, axis=1)
+    e1_max = float(e1n[inside].max())
+    omega_tol = first_order_tolerance(e1_max, req.dt, req.steps, scale, "ω over the run" if why is None
+                                      else f"ω up to {t_star:.6g} s")
+    drift_bound = 2 * sol.momentum * e1_max * req.dt / (2 * sol.energy)
+    if why is not None:
+        wg, wdg = orbit(sol, I, req.duration)
+        drift_bound += 0.5 * req.dt * (req.duration - t_star) * float(energy_rate(I)(wg, wdg).max()) / sol.energy
+    bounds = first_order_sample_bounds(e1n, req.dt, req.steps, scale)
+    bounds[~inside] = np.inf
+    values = {"final_angular_velocity": w[-1].tolist(), "kinetic_energy_drift": 0.0, "angular_momentum_drift": 0.0,
+              "flip_times": sol.flip_times(req.duration).tolist()}
+    notes = ["the torque-free ODE by DOP853 at rtol 1e-12 (checked against an independent integration in"
+             " tests/test_truths_everywhere.py)" if general else
+             f"Jacobi elliptic solution, 1 − m = {sol.m1:.6g} (from the invariants; {elliptic.landen_steps(sol.kprime)}"
+             f" Landen steps), period {sol.period():.6g} s"]
+    if why is not None:
+        values["judged_until"] = t_star
+        notes.append(why)
+    return Truth(
+        values=values,
+        series={"omega_body": w},
+        sample_bounds={"omega_body": bounds},
+        tolerances={
+            "omega_error_max": omega_tol,
+            "kinetic_energy_drift": Tolerance(
+                theory.REMAINDER_ALLOWANCE * drift_bound + theory.roundoff(req.steps, 1.0),
+                "relative energy drift ≤ 2|H|·|δω|/(2T), with |δω| the leading ω error of a first-order method"
+                + ("" if why is None else f" up to {t_star:.6g} s, then (dt/2T)·max ω̇ᵀIω̇ per second")),
+        },
+        notes=notes)
+
+
+def torque_free_ode(req: Request) -> Truth:
+    """The general truth: :func:`torque_free` with ω(t) from the ODE, where the elliptic solution does not
+    apply (:func:`elliptic_why_not`)."""
+    return torque_free(req, general=True)
+
+
+def torque_free_flips(req: Request, general: bool = False) -> Truth:
+    """The torque-free truth plus a flip-time tolerance from the same e₁(t) (δω ≈ dt·e₁), for the flips up to
+    the judged time (:func:`judged_until`).
+
+    At a true flip t_f the middle component crosses zero with slope s_f = ω̇_mid(t_f); an error δω_mid
+    shifts the crossing by |δω_mid| / |s_f| ≤ dt |e₁(t_f)| / |s_f| (t_f's own sensitivity to the scheme's
+    error, to first order).  The crossings are found by linear interpolation between samples h apart, which
+    errs by ≤ h² max|ω̈_mid| / (8 |s_f|).  The factor 1.25 is :data:`comparisons.theory.REMAINDER_ALLOWANCE`
+    for the O(dt²) remainder.
+    """
+    tr = torque_free(req, general)
+    p = req.params
+    I = np.asarray(p["inertia_diagonal"], dtype=float)
+    sol = motion(req, general)
+    flips = sol.flip_times(min(req.duration, tr.values.get("judged_until", req.duration)))
+    if len(flips):
+        mid = int(np.argsort(I)[1])
+        e1_f = np.linalg.norm(leading_error(req, sol, np.concatenate([[0.0], flips]), general)[1:], axis=1)
+        slope = np.abs(euler_rates(I, sol.omega(flips))[:, mid])
+        # max |ω̈_mid| over the run, ω̈ = J(ω)ω̇ on the exact motion
+        w, wd = orbit(sol, I, req.duration)
+        k = (I[[1, 2, 0]] - I[[2, 0, 1]]) / I  # ω̇ᵢ = kᵢ ω_j ω_k, (i, j, k) cyclic
+        j, kk = (mid + 1) % 3, (mid + 2) % 3
+        wpp_max = float(np.max(np.abs(k[mid] * (wd[:, j] * w[:, kk] + w[:, j] * wd[:, kk]))))
+        h = req.dt * req.sample_stride
+        bound = float(np.max(theory.REMAINDER_ALLOWANCE * req.dt * e1_f / slope + h * h * wpp_max / (8 * slope)))
+        tr.tolerances["flip_time_error_max"] = Tolerance(
+            bound, "a crossing moves by |δω_mid|/|ω̇_mid| ≤ dt|e₁(t_f)|/|ω̇_mid(t_f)| (×1.25), plus h²·max|ω̈|/(8|ω̇|)"
+                   " for locating it between samples h apart (models.rigid_body_3d_truths)"
+                   + ("" if "judged_until" not in tr.values else
+                      f", over the flips up to {tr.values['judged_until']:.6g} s"))
+    tr.notes.append("torque_free_flips: the torque-free truth with a flip-time tolerance")
+    return tr
+
+
+def window(truth_values: dict) -> float:
+    """The truth's judged time (inf where the whole run is judged)."""
+    return float(truth_values.get("judged_until", math.inf))
