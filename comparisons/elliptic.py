@@ -159,10 +159,15 @@ class TorqueFreeSolution:
         """Times in (0, t_end] at which the middle-axis component ω_b changes sign (sn = 0), s."""
         return self._crossings(0.0, t_end)
 
-    def passage_times(self, t_end: float) -> NDArray[np.float64]:
-        """Times in (0, t_end] of the closest approaches to the middle axis (cn = 0, |sn| = 1, halfway between
-        flips), s."""
-        return self._crossings(self.K, t_end) if np.isfinite(self.K) else np.array([])
+    def first_passage(self) -> float:
+        """The first time > 0 of a closest approach to the middle axis (cn = 0, |sn| = 1, halfway between
+        flips; they repeat every 2K/|λ|), s (inf on the separatrix)."""
+        if not np.isfinite(self.K):
+            return math.inf
+        q = (self.u0 - self.K) / (2 * self.K)
+        n = math.floor(q) + 1 if self.lam > 0 else math.ceil(q) - 1
+        t = (self.K + 2 * self.K * n - self.u0) / self.lam
+        return t if t > 0 else t + 2 * self.K / abs(self.lam)
 
 
 def excesses(inertia: ArrayLike, omega: ArrayLike) -> list[Fraction]:

@@ -235,14 +235,26 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         finally:
             phases["engine_s"] += time.perf_counter() - t0
 
+    max_s = (job.get("limits") or {}).get("max_seconds")
+    # the truth's cost is predicted from the request alone (ModelSpec.truth_cost): refused before anything runs
+    truth_s, truth_why = (0.0, "") if job.get("survival_only") else sc.spec.truth_cost(sc.truth, request)
+    if max_s is not None and truth_s > max_s:
+        exc = SizeError("seconds", truth_s, max_s, f"the truth {sc.truth} of {sc.name} is predicted to take"
+                                                   f" {truth_s:.3g} s ({truth_why}), more than the limit of {max_s:g} s;"
+                                                   " a shorter --duration takes less")
+        if job.get("oversized") != "skip":
+            raise exc
+        rec.update(status="skipped", reason=f"skipped for size: {exc}")
+        return rec
     try:
         predicted = None
-        max_s = (job.get("limits") or {}).get("max_seconds")
         if job.get("progress") or max_s is not None:
             predicted = predict_seconds(impl, request)
-        if max_s is not None and predicted is not None and predicted > max_s:
-            exc = SizeError("seconds", predicted, max_s, f"{sc.name} on {impl.label} is predicted to take"
-                                                         f" {predicted:.3g} s, more than the limit of {max_s:g} s")
+        if max_s is not None and predicted is not None and predicted + truth_s > max_s:
+            exc = SizeError("seconds", predicted + truth_s, max_s,
+                            f"{sc.name} on {impl.label} is predicted to take {predicted + truth_s:.3g} s"
+                            + (f" ({predicted:.3g} s the run, {truth_s:.3g} s its truth)" if truth_s else "")
+                            + f", more than the limit of {max_s:g} s")
             if job.get("oversized") != "skip":
                 raise exc
             rec.update(status="skipped", reason=f"skipped for size: {exc}")

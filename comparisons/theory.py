@@ -119,17 +119,44 @@ def _solve_dense(f: Rhs, y0: NDArray[np.float64], t_end: float, n_pos: int, brea
                      else (lambda t, z: np.kron(np.eye(2), jac(t, z[:n]))))
     edges = sorted({0.0, t_end, *[b for b in (breakpoints or []) if 0 < b < t_end]})
     z = np.zeros(n) if motion is not None else np.concatenate([np.asarray(y0, float), np.zeros(n)])
-    pieces = []
-    for a, b in zip(edges[:-1], edges[1:]):
-        # e₁ only sets a tolerance: 1e-9 relative is ample
-        sol, z = solve_piece(rhs, a, b, z, method, rtol=1e-9, atol=1e-12, jac=block_jac,
-                             what="the variational equation for e₁")
-        pieces.append((a, b, sol))
-    return pieces
+    # e₁ only sets a tolerance: 1e-9 relative is ample
+    return solve_pieces([(a, b, rhs, block_jac) for a, b in zip(edges[:-1], edges[1:])], z, method, rtol=1e-9,
+                        atol=1e-12, scaled=(slice(len(z) - n, None),) if method not in EXPLICIT else (),
+                        what="the variational equation for e₁")
+
+
+def solve_pieces(pieces: list[tuple[float, float, Rhs, Callable | None]], z0: NDArray[np.float64], method: str,
+                 rtol: float, atol: float, scaled: tuple[slice, ...] = (), what: str = "the ODE") -> list:
+    """:func:`solve_piece` over consecutive pieces (a, b, fun, jac), each starting from the last one's end:
+    [(a, b, dense)].
+
+    ``scaled`` names blocks of components (error terms) whose absolute tolerance is set relative to their own
+    size instead: 1e-6 of each block's peak over the run, found by two coarse passes (to 1, then to 1e-2 of
+    it).  Where a stiff solver takes a drag's r-fold and r²-fold derivatives, their rounding noise lies far
+    above a fixed 1e-12 and passes for error, shrinking its steps to nothing (k/m = 1e6: 3e5 steps against
+    300)."""
+
+    def run(block_atol: list[float] | None) -> tuple[list, list[float]]:
+        tol = np.full(len(z0), float(atol))
+        for block, x in zip(scaled, block_atol or []):
+            tol[block] = max(atol, x)
+        z, out, peaks = np.asarray(z0, dtype=float), [], [0.0] * len(scaled)
+        for a, b, fun, jac in pieces:
+            sol, z = solve_piece(fun, a, b, z, method, rtol=rtol, atol=tol, jac=jac, what=what)
+            out.append((a, b, sol))
+            at_steps = sol(sol.ts)  # its steps resolve every layer
+            peaks = [max(p, float(np.abs(at_steps[block]).max())) for p, block in zip(peaks, scaled)]
+        return out, peaks
+
+    if not scaled:
+        return run(None)[0]
+    coarse = run([1.0] * len(scaled))[1]
+    finer = run([1e-2 * p for p in coarse])[1]
+    return run([1e-6 * p for p in finer])[0]
 
 
 def solve_piece(fun: Rhs, a: float, b: float, y0: NDArray[np.float64], method: str = "DOP853", rtol: float = 1e-9,
-                atol: float = 1e-12, jac: Callable | None = None, what: str = "the ODE"
+                atol: float | NDArray[np.float64] = 1e-12, jac: Callable | None = None, what: str = "the ODE"
                 ) -> tuple[Piece, NDArray[np.float64]]:
     """solve_ivp of y' = fun(t, y) over one smooth piece [a, b]: (the dense solution as a function of t, y(b)).
 

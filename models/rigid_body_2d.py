@@ -132,6 +132,35 @@ def ode_method(params: dict, span: float) -> str:
     return "LSODA" if stiffness(params, span) > STIFF_SPAN else "DOP853"
 
 
+#: the truth's seconds per radian the body turns while a thrust turns with it (the ODE, e₁ and e₂ resolve every
+#: turn of the force: 2.6 to 5 ms per radian measured on a loaded 2-core machine) and per piece of the schedule
+SECONDS_PER_RADIAN = 5e-3
+SECONDS_PER_PIECE = 0.05
+
+
+def turn_bound(params: dict, T: float) -> float:
+    """An upper bound on ∫|ω| dt over the pieces of [0, T] where a force pushes (rad): ω' = (τ − kω)/I with
+    |τ| ≤ |τ₀| + Σ|r × f| keeps |ω(t)| ≤ min(|ω₀| + |τ|max·t/I, max(|ω₀|, |τ|max/k))."""
+    table = _table(params)
+    tau = abs(params["applied_torque"]) + sum(abs(r[0] * f[1] - r[1] * f[0]) for r, f in table.values())
+    w0, k, inertia = abs(params["omega0"]), params["kd"], params["inertia"]
+    cap = max(w0, tau / k) if k > 0 else math.inf
+    total = 0.0
+    for a, b, on in segments(params, T):
+        if np.any(np.array([table[e][1] for e in on]).reshape(-1, 2).sum(axis=0) != 0):
+            total += (b - a) * min(w0 + tau * b / inertia, cap)
+    return total
+
+
+def truth_cost(params: dict, T: float) -> tuple[float, str]:
+    """(seconds, why) of the ODE truth and its tolerances over [0, T] (ModelSpec.truth_cost)."""
+    turn = turn_bound(params, T)
+    n = len(segments(params, T))
+    return (SECONDS_PER_PIECE * n + SECONDS_PER_RADIAN * turn,
+            f"the body turns up to {turn:.3g} rad while a thrust turns with it, over {n} piece{'s' * (n > 1)} of"
+            " the schedule: the ODE and its error equations resolve every turn")
+
+
 def segments(params: dict, T: float) -> list[tuple[float, float, set[str]]]:
     """[(a, b, thrusters on)] covering [0, T], cut wherever the schedule switches."""
     cuts = sorted({0.0, T, *[c for seg in params["schedule"] for c in (seg["start"], seg["end"]) if 0 < c < T]})
@@ -273,27 +302,13 @@ def second_order_error(params: dict, times: np.ndarray) -> np.ndarray:
             jac = rigid2d_jac(params, on)
             return lambda t, z: np.kron(np.eye(3), jac(t, z[:6]))
 
-        def solve(atol_e):
-            z = np.concatenate([_y0(params), np.zeros(12)])
-            atol = np.concatenate([np.full(12, 1e-10), np.full(6, atol_e)])
-            pieces, peak = [], 0.0
-            for a, b, on in segments(params, T):
-                if b - a <= 1e-12 * T:  # a sliver between two switches: nothing happens in it
-                    continue
-                sol, z = theory.solve_piece(rhs_for(on), a, b, z, "LSODA", rtol=1e-6, atol=atol, jac=jac_for(on),
-                                            what="the second-order error e₂")
-                pieces.append((a, b, sol))
-                peak = max(peak, float(np.abs(sol(sol.ts)[12:]).max()))  # at its steps: they resolve it
-            return pieces, peak
-
-        # e₂'s sources hold r²-fold derivatives of the drag: where it is stiff their rounding noise, far above
-        # 1e-10, would pass for error and shrink the steps to nothing (k/I = 1e5: 2e5 steps); there e₂ is
-        # first found to 1e-2, then to 1e-6 of its own size (e₂ only sizes the dt² term of a tolerance)
-        if ode_method(params, T) == "DOP853":
-            pieces, _ = solve(1e-10)
-        else:
-            pieces, peak = solve(max(1e-10, 1e-2 * solve(1.0)[1]))
-            pieces, _ = solve(max(1e-10, 1e-6 * peak))
+        # e₂'s sources hold r²-fold derivatives of the drag: where it is stiff its absolute tolerance is set
+        # from its own size (comparisons.theory.solve_pieces; e₂ only sizes the dt² term of a tolerance)
+        stiff = ode_method(params, T) != "DOP853"
+        pieces = theory.solve_pieces([(a, b, rhs_for(on), jac_for(on)) for a, b, on in segments(params, T)
+                                      if b - a > 1e-12 * T],  # a sliver between two switches: nothing happens in it
+                                     np.concatenate([_y0(params), np.zeros(12)]), "LSODA", rtol=1e-6, atol=1e-10,
+                                     scaled=(slice(6, 12), slice(12, 18)) if stiff else (), what="the second-order error e₂")
         cached = _E2_CACHE[key] = (T, pieces)
     out = np.zeros((len(times), 6))
     for a, b, sol in cached[1]:
@@ -842,6 +857,10 @@ values: `final_position`, `final_velocity` (as 3-vectors (x, y, 0)), `final_angl
     def constants(self, request: Request, values, trajectory) -> list[Constant]:
         """k_d, τ and I from ω's response, k_d, the thrust and m from the velocity's (:func:`read_constants`)."""
         return read_constants(request, values, trajectory)
+
+    def truth_cost(self, truth: str, request: Request) -> tuple[float, str]:
+        """The ODE and error equations' time, from how far the body turns while pushed (:func:`truth_cost`)."""
+        return truth_cost(request.params, request.duration)
 
     def why_not(self, truth: str, request: Request) -> str | None:
         if truth == "rigid2d_closed_form":

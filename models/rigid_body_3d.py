@@ -53,6 +53,7 @@ from .rigid_body_3d_truths import (  # noqa: F401 - the truths, importable from 
     torque_free,
     torque_free_flips,
     torque_free_ode,
+    truth_cost,
     window,
 )
 
@@ -272,6 +273,11 @@ trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).
         if not energy >= np.finfo(float).tiny:
             raise ValueError(f"omega0 must set the box spinning: its kinetic energy ½Σ Iᵢωᵢ² = {energy:.3g} J is"
                              " not a normal number, and the energy and momentum drifts are relative to it")
+
+    def truth_cost(self, truth: str, request: Request) -> tuple[float, str]:
+        """The variational equation's time (:func:`models.rigid_body_3d_truths.truth_cost`)."""
+        general = truth == self.general_truth or self.why_not(truth, request) is not None
+        return truth_cost(request, general)
 
     def why_not(self, truth: str, request: Request) -> str | None:
         if truth in ("torque_free", "torque_free_flips"):

@@ -24,7 +24,7 @@ remainder allowance of x for |x| ≤ 1/3 (:data:`D_B_FRACTION`).  Two things mov
   rounding of one flip about 1e-12).
 
 Both are evaluated at each closest approach to the axis (:meth:`comparisons.elliptic.TorqueFreeSolution.
-passage_times`).  At the first where they exceed |D_b|/3 the scheme's later motion is not predicted to first
+first_passage`).  At the first where they exceed |D_b|/3 the scheme's later motion is not predicted to first
 order: the truth judges ω, the flips and the energy up to halfway between the flip before that pass and
 the pass (``judged_until``, where the paths of D_b and D_b(1 + x) have not yet parted) and says so.  Before
 it, the first pass's own time is set by ω₀ alone, which every implementation is given exactly.
@@ -130,8 +130,6 @@ class OdeMotion:
     def flip_times(self, t_end: float) -> np.ndarray:
         return self._flips[(self._flips > 0) & (self._flips <= t_end)]
 
-    def passage_times(self, t_end: float) -> np.ndarray:
-        return np.array([])
 
 
 def motion(req: Request, general: bool = False):
@@ -185,36 +183,109 @@ def first_order_energy_gain(sol, inertia: np.ndarray, t: np.ndarray, dt: float) 
 
 def judged_until(sol, inertia: np.ndarray, dt: float, t_end: float) -> tuple[float, str | None]:
     """(t*, why): the time up to which the lecture scheme's motion at ``dt`` is predicted to first order
-    (the module docstring), and why not beyond it; (t_end, None) where it is to the end."""
-    passes = sol.passage_times(t_end)
-    if not len(passes):
+    (the module docstring), and why not beyond it; (t_end, None) where it is to the end.
+
+    The passes come every P = 2K/|λ| from the first, t₁, and the integrands repeat with P, so at the j-th pass
+    the drift is dt·|G(t₁) + j·G(P)| and the rounding R(t₁) + j·R(P): convex in j, so the first pass beyond
+    |D_b|/3 is found by bisection, however many passes the run makes."""
+    t1 = sol.first_passage() if hasattr(sol, "first_passage") else math.inf
+    if t1 > t_end:
         return t_end, None
     I = np.asarray(inertia, dtype=float)
     b = int(np.argsort(I)[1])
     wgt = I * (I - I[b])
+    period = _period(sol)
     d_b = abs(float(elliptic.excesses(I, sol.omega0)[b]))
-    drift = dt * np.abs(_integral(sol, I, lambda w, wd: wd * wd @ wgt, passes, t_end))
-    rounding = 4 * np.finfo(float).eps / dt * _integral(sol, I, lambda w, wd: w * w @ np.abs(wgt), passes, t_end)
-    over = np.nonzero(drift + rounding > D_B_FRACTION * d_b)[0]
-    if not len(over):
+    at = np.array([t1, period])
+    g1, gp = _integral(sol, I, lambda w, wd: wd * wd @ wgt, at, t1 + period)
+    r1, rp = 4 * np.finfo(float).eps / dt * _integral(sol, I, lambda w, wd: w * w @ np.abs(wgt), at, t1 + period)
+
+    def moved(j: int) -> float:  # the scheme's drift of D_b at the j-th pass, kg²·m⁴/s²
+        return dt * abs(g1 + j * gp) + r1 + j * rp
+
+    n = int((t_end - t1) // period)  # passes j = 0 … n
+    if moved(n) <= D_B_FRACTION * d_b and moved(0) <= D_B_FRACTION * d_b:
         return t_end, None
-    j = int(over[0])
-    t_star = float(passes[j] - 0.5 * sol.K / abs(sol.lam))
-    cause = "rounding" if rounding[j] > drift[j] else "its first-order error"
-    why = (f"at its pass by the middle axis at {passes[j]:.6g} s the lecture scheme at dt = {dt:g} s has moved"
-           f" H² − 2T·I_mid = {d_b:.3g} kg²·m⁴/s² by up to {drift[j] + rounding[j]:.2g} (mostly {cause}), more"
+    lo, hi = -1, n  # moved(lo) ≤ the limit < moved(hi), the sublevel set of a convex function being an interval
+    if moved(0) > D_B_FRACTION * d_b:
+        hi = 0
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if moved(mid) <= D_B_FRACTION * d_b else (lo, mid)
+    t_pass = t1 + hi * period
+    t_star = float(t_pass - 0.5 * sol.K / abs(sol.lam))
+    drift, rounding = dt * abs(g1 + hi * gp), r1 + hi * rp
+    cause = "rounding" if rounding > drift else "its first-order error"
+    why = (f"at its pass by the middle axis at {t_pass:.6g} s the lecture scheme at dt = {dt:g} s has moved"
+           f" H² − 2T·I_mid = {d_b:.3g} kg²·m⁴/s² by up to {drift + rounding:.2g} (mostly {cause}), more"
            f" than {D_B_FRACTION:.2g} of it: its later motion is not predicted to first order, so ω, the flips"
            f" and the energy are judged up to {t_star:.6g} s")
     return t_star, why
 
 
+_E1_PERIOD: dict[str, tuple] = {}
+
+
 def leading_error(req: Request, sol, t: np.ndarray, general: bool) -> np.ndarray:
     """e₁ of the lecture scheme (explicit Euler on ω: local error −½ω̈dt²) at the times t, carried along the
-    exact motion ``sol`` (kept per parameters for every dt)."""
+    exact motion ``sol`` (kept per parameters for every dt).
+
+    ω(t) repeats every P = 4K/|λ|, and with it the variational equation e' = J(ω)e − ½J(ω)ω̇: so
+    e₁(nP + s) = Φ(s)·e₁(nP) + e₁(s) (Φ its fundamental matrix from 0) and e₁((n + 1)P) = M·e₁(nP) + e₁(P),
+    M = Φ(P), summed by powers of the affine map [[M, e₁(P)], [0, 1]]: one period is integrated, whatever the
+    run's length (its cost is bounded), the rest is linear algebra."""
+    p = req.params
+    I = np.asarray(p["inertia_diagonal"], dtype=float)
+    period = 4 * sol.K / abs(sol.lam) if not general and math.isfinite(sol.K) else math.inf
+    if period >= float(t[-1]):
+        return theory.leading_error(euler_rhs(I), np.asarray(p["omega0"], dtype=float), t, n_pos=0,
+                                    velocity_only=True, cache_key=("torque_free", general, params_key(p)),
+                                    motion=sol.omega_at, jac=euler_jacobian(I))
+    key = params_key(p)
+    if key not in _E1_PERIOD:
+        f, jac = euler_rhs(I), euler_jacobian(I)
+
+        def rhs(s, z):
+            w = sol.omega_at(s)
+            J = jac(s, w)
+            return np.concatenate([(J @ z[:9].reshape(3, 3)).ravel(), J @ z[9:] - 0.5 * J @ f(s, w)])
+
+        dense, end = theory.solve_piece(rhs, 0.0, period, np.concatenate([np.eye(3).ravel(), np.zeros(3)]),
+                                        "DOP853", rtol=1e-10, atol=1e-12, what="the variational equation for e₁")
+        affine = np.eye(4)
+        affine[:3, :3], affine[:3, 3] = end[:9].reshape(3, 3), end[9:]
+        _E1_PERIOD[key] = (period, dense, affine)
+    period, dense, affine = _E1_PERIOD[key]
+    n = np.floor(t / period)
+    z = dense(t - n * period).T  # (k, 12): Φ(s) and e₁(s)
+    out = np.empty((len(t), 3))
+    for k in np.unique(n):
+        rows = n == k
+        e_np = np.linalg.matrix_power(affine, int(k))[:3, 3]
+        out[rows] = np.einsum("kij,j->ki", z[rows, :9].reshape(-1, 3, 3), e_np) + z[rows, 9:]
+    return out
+
+
+#: the truth's seconds per radian of ω's motion, |ω|max·t, that its ODEs resolve (1.2 to 2.9 ms measured on a
+#: loaded 2-core machine), and its fixed part
+SECONDS_PER_RADIAN = 3e-3
+SECONDS_FIXED = 0.05
+
+
+def truth_cost(req: Request, general: bool) -> tuple[float, str]:
+    """(seconds, why) of the truth before it is computed: the elliptic solution's e₁ integrates one period of
+    the motion (:func:`leading_error`), the general truth the whole run; |ω| ≤ |ω₀|·√(I_max/I_min) (energy)."""
     I = np.asarray(req.params["inertia_diagonal"], dtype=float)
-    return theory.leading_error(euler_rhs(I), np.asarray(req.params["omega0"], dtype=float), t, n_pos=0,
-                                velocity_only=True, cache_key=("torque_free", general, params_key(req.params)),
-                                motion=sol.omega_at, jac=euler_jacobian(I))
+    w0 = np.asarray(req.params["omega0"], dtype=float)
+    w_max = float(np.linalg.norm(w0)) * math.sqrt(I.max() / I.min())
+    span = req.duration
+    if not general:
+        sol = elliptic.solve(I, w0)
+        span = min(span, 4 * sol.K / abs(sol.lam)) if math.isfinite(sol.K) else span
+    what = "one period" if span < req.duration else "the run"
+    return (SECONDS_FIXED + SECONDS_PER_RADIAN * w_max * span,
+            f"ω turns through up to {w_max * span:.3g} rad over {what} ({span:.3g} s at |ω| ≤ {w_max:.3g} rad/s): the"
+            " ODEs resolve every turn")
 
 
 def torque_free(req: Request, general: bool = False) -> Truth:
@@ -243,12 +314,16 @@ def torque_free(req: Request, general: bool = False) -> Truth:
         drift_bound += 0.5 * req.dt * (req.duration - t_star) * float(energy_rate(I)(wg, wdg).max()) / sol.energy
     bounds = first_order_sample_bounds(e1n, req.dt, req.steps, scale)
     bounds[~inside] = np.inf
+    # flips closer than two samples cannot be told apart in a sampled trajectory (nor listed by the million)
+    h, between = req.dt * req.sample_stride, _period(sol)
     values = {"final_angular_velocity": w[-1].tolist(), "kinetic_energy_drift": 0.0, "angular_momentum_drift": 0.0,
-              "flip_times": sol.flip_times(req.duration).tolist()}
+              "flip_times": sol.flip_times(req.duration).tolist() if between >= 2 * h else []}
     notes = ["the torque-free ODE by DOP853 at rtol 1e-12 (checked against an independent integration in"
              " tests/test_truths_everywhere.py)" if general else
              f"Jacobi elliptic solution, 1 − m = {sol.m1:.6g} (from the invariants; {elliptic.landen_steps(sol.kprime)}"
              f" Landen steps), period {sol.period():.6g} s"]
+    if between < 2 * h:
+        notes.append(f"the flips, one every {between:.3g} s, are closer than two samples ({h:.3g} s apart): not listed")
     if why is not None:
         values["judged_until"] = t_star
         notes.append(why)
@@ -286,7 +361,7 @@ def torque_free_flips(req: Request, general: bool = False) -> Truth:
     p = req.params
     I = np.asarray(p["inertia_diagonal"], dtype=float)
     sol = motion(req, general)
-    flips = sol.flip_times(min(req.duration, tr.values.get("judged_until", req.duration)))
+    flips = np.array([x for x in tr.values["flip_times"] if x <= window(tr.values)])
     if len(flips):
         mid = int(np.argsort(I)[1])
         e1_f = np.linalg.norm(leading_error(req, sol, np.concatenate([[0.0], flips]), general)[1:], axis=1)

@@ -21,7 +21,8 @@ Rules for writing a model
 5. Register each analytic truth in :attr:`~ModelSpec.truths` (name → function of the request returning a
    :class:`Truth` with values, series at the sample times and tolerances with their reasons).
    :meth:`~ModelSpec.why_not` says when a truth's assumptions do not hold for a request;
-   :meth:`~ModelSpec.truth` then uses the model's general truth.  A truth never imports the reference.
+   :meth:`~ModelSpec.truth` then uses the model's general truth; :meth:`~ModelSpec.truth_cost` predicts
+   the time of a truth that is not a closed form.  A truth never imports the reference.
 6. Declare the metrics (:class:`Metric`, with units) and the primary one for sweeps
    (:attr:`~ModelSpec.primary`).  A model without metrics, a tolerance on a metric the model does not
    compute, or a result missing an output is an error, never a pass.
@@ -278,6 +279,13 @@ class ModelSpec:
         """Raise ValueError for parameters that are each in range but wrong together (default: none)."""
 
     # -- truths ---------------------------------------------------------------------------------------
+    def truth_cost(self, truth: str, request: Request) -> tuple[float, str]:
+        """(seconds, why): how long computing ``truth`` (or the general truth it falls back to) for
+        ``request`` should take, within a factor of a few, predicted from the request alone before anything
+        is computed, and what drives it (default: (0, ""), a closed form).  A run whose truth is predicted
+        to take longer than its limit is refused before it starts, with that reason."""
+        return 0.0, ""
+
     def why_not(self, truth: str, request: Request) -> str | None:
         """None if ``truth``'s assumptions hold for ``request``, else why not (default: they hold)."""
         return None
