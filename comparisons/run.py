@@ -203,6 +203,14 @@ def _sized_request(sc: catalog.Scenario, job: dict[str, Any]) -> Request:
                       limits=limits)
 
 
+def _truth_used(sc: catalog.Scenario, request: Request) -> str:
+    """The truth computed for the scenario's (its general truth where its assumptions fail)."""
+    try:
+        return sc.spec.truth_used(sc.truth, request)
+    except Exception:  # noqa: BLE001 - naming it must not fail where the truth did
+        return sc.truth
+
+
 def run_job(job: dict[str, Any]) -> dict[str, Any]:
     """Run one job (the module docstring) and return its JSON-ready record."""
     sc = catalog.get(job["scenario"]) if isinstance(job["scenario"], str) else job["scenario"]
@@ -284,7 +292,11 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     except PbmError:
         raise
     except Exception as exc:  # noqa: BLE001 - a truth that cannot be computed is reported, not raised
-        rec.update(status="error", reason=f"truth {sc.truth} failed: {type(exc).__name__}: {exc}")
+        # the harness's failure, not the implementation's: its answer is kept, the truth that ran is named
+        res = _result_fields(rec, result)
+        rec.update(status="error", values=res["values"],
+                   reason=f"the truth {_truth_used(sc, request)} failed: {type(exc).__name__}: {exc}",
+                   traceback=traceback.format_exc(limit=4))
         return rec
     phases["truth_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()

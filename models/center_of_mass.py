@@ -1,10 +1,12 @@
 """The centre of mass of point masses (slides §1.1): c = Σ mᵢcᵢ / Σ mᵢ.
 
-Truth: exact rational arithmetic on the decimal inputs, rounded once to double.
+Truth: exact rational arithmetic on the decimal inputs, rounded once to double; the masses' sum must be a
+double (total_mass is an output).
 """
 
 from __future__ import annotations
 
+from decimal import Decimal
 from fractions import Fraction
 from typing import Any
 
@@ -23,9 +25,14 @@ def center_of_mass_truth(req: Request) -> Truth:
     total = sum(ms)
     com = [float(sum(m * Fraction(str(x[i])) for m, x in zip(ms, p["positions"])) / total) for i in range(3)]
     scale = max(abs(float(c)) for pos in p["positions"] for c in pos)
+    n = len(ms)
+    # a weighted mean Σ wᵢxᵢ in double: each weight carries ≤ (n + 3) roundings, the sum n more, so the error is
+    # at most (2n + 3)·u·max|xᵢ| ≤ 8 ε·n·max|xᵢ| (u = ε/2), relative to the positions' own size (a scale of 1 m
+    # would let any answer pass for positions of 1e-300 m), plus the subnormal spacing of each term
+    bound = 8 * np.finfo(float).eps * n * scale + 4 * n * np.nextafter(0.0, 1.0)
     return Truth(values={"center_of_mass": com, "total_mass": float(total)},
-                 tolerances={"com_error": Tolerance(8 * np.finfo(float).eps * max(scale, 1.0) * len(ms),
-                                                    "a weighted mean in double precision: a few ulps per term")})
+                 tolerances={"com_error": Tolerance(bound, "a weighted mean in double precision: 8 ε·n·max|xᵢ|, a few"
+                                                           " ulps of the largest position per term")})
 
 
 def _unweighted_com(req: Request) -> dict[str, Any]:
@@ -38,8 +45,8 @@ class CenterOfMass(ModelSpec):
     lecture = "1.1"
     order = 4
     params = {
-        "positions": ParamSpec("m", "positions of the point masses"),
-        "masses": positive("kg", "the point masses"),
+        "positions": ParamSpec("m", "positions of the point masses", shape=("n", 3)),
+        "masses": positive("kg", "the point masses", shape=("n",)),
     }
     values = {"center_of_mass": Shape((3,), "m", "c = Σ mᵢcᵢ / Σ mᵢ"), "total_mass": Shape((), "kg", "Σ mᵢ")}
     truths = {"center_of_mass": center_of_mass_truth}
@@ -70,6 +77,11 @@ params: `positions` (list of 3-vectors, m), `masses` (kg). values: `center_of_ma
         bad = [i for i, x in enumerate(params["positions"]) if len(x) != 3]
         if bad:
             raise ValueError(f"positions[{bad[0]}] must be a 3-vector (m)")
+        total = sum(Fraction(float(m)) for m in params["masses"])
+        if total > Fraction(np.finfo(float).max):
+            raise ValueError(f"the masses sum to {Decimal(total.numerator) / total.denominator:.4g} kg, beyond the largest double"
+                             f" ({np.finfo(float).max:.4g}): total_mass = Σ mᵢ cannot be represented (the centre of"
+                             " mass, a weighted mean, could)")
 
 
 SPEC = CenterOfMass()

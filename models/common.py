@@ -21,13 +21,23 @@ def arr(x: Any) -> np.ndarray:
     return np.asarray(x, dtype=float)
 
 
+def norms(d: np.ndarray, axis: int | None = None) -> np.ndarray:
+    """Euclidean norms of ``d`` (along ``axis``) without under- or overflow: scaled by the largest |dᵢ| first
+    (the squares of 1e-300 vanish, those of 1e200 overflow)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.max(np.abs(d), axis=axis, keepdims=True)
+        safe = np.where(s > 0, s, 1.0)
+        out = np.where(np.isinf(s), s, np.where(s > 0, s * np.sqrt(np.sum((d / safe) ** 2, axis=axis, keepdims=True)), s))
+    return np.squeeze(out, axis=axis) if axis is not None else out.reshape(())
+
+
 def vec_err(a: Any, b: Any) -> float:
     """|a − b| (Euclidean), NaN if the shapes differ or a is not numeric."""
     try:
         a, b = arr(a), arr(b)
         if a.shape != b.shape:
             return NAN
-        return float(np.linalg.norm(a - b))
+        return float(norms(a - b))
     except (TypeError, ValueError):
         return NAN
 
@@ -42,7 +52,7 @@ def series_err(traj: Any, truth_series: dict[str, Any], key: str) -> float:
         return NAN
     if a.shape != b.shape:
         return NAN
-    d = np.abs(a - b) if a.ndim == 1 else np.linalg.norm(a - b, axis=1)
+    d = np.abs(a - b) if a.ndim == 1 else norms(a - b, axis=1)
     return float(np.max(d))
 
 

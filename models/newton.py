@@ -100,11 +100,12 @@ class Newton(ModelSpec):
     params = {
         "mass": positive("kg", "mass of the body"),
         "velocity": ParamSpec("m/s", "velocity of the body"),
-        "forces": ParamSpec("N", "forces acting on the body"),
-        "application_points": ParamSpec("m", "points where the forces act, relative to the centre of mass"),
-        "particle_positions": ParamSpec("m", "positions of particles for H"),
-        "particle_masses": positive("kg", "masses of those particles"),
-        "particle_velocities": ParamSpec("m/s", "velocities of those particles"),
+        "forces": ParamSpec("N", "forces acting on the body", shape=("forces", 3)),
+        "application_points": ParamSpec("m", "points where the forces act, relative to the centre of mass",
+                                        shape=("forces", 3)),
+        "particle_positions": ParamSpec("m", "positions of particles for H", shape=("particles", 3)),
+        "particle_masses": positive("kg", "masses of those particles", shape=("particles",)),
+        "particle_velocities": ParamSpec("m/s", "velocities of those particles", shape=("particles", 3)),
     }
     values = {"net_force": Shape(VEC3, "N", "f_net = Σ fᵢ"),
               "acceleration": Shape(VEC3, "m/s^2", "a = f_net / m"),

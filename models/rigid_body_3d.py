@@ -284,6 +284,11 @@ trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).
             return elliptic_why_not(request.params["inertia_diagonal"], request.params["omega0"])
         return None
 
+    def truth_used(self, name: str, request: Request) -> str:
+        if name == "torque_free_flips" and self.why_not(name, request) is not None:
+            return f"torque_free_flips on the motion of {self.general_truth}"
+        return super().truth_used(name, request)
+
     def truth(self, name: str, request: Request) -> Truth:
         """As :meth:`ModelSpec.truth`; where the elliptic solution does not apply, ``torque_free_flips`` keeps
         its flip-time tolerance, computed on the ODE's motion."""

@@ -100,7 +100,8 @@ def run_cmd(scenario: str, engine: str, dt: str | None, duration: str | None, se
     """Run SCENARIO on an engine and compare it with the analytic truth.
 
     Exit status: 0 when the run completed (whether or not its checks passed), 1 when the engine failed
-    (the record, with status failed, is printed all the same), 2 for bad input.
+    (the record, with status failed, is printed all the same), 2 for bad input, 3 when the harness's truth
+    could not be computed (status error: the engine's answer is in the record, unjudged).
     """
     from comparisons.run import run_case
 
@@ -123,7 +124,11 @@ def run_cmd(scenario: str, engine: str, dt: str | None, duration: str | None, se
         _print_record(rec)
     if rec["status"] == "unsupported":
         raise PbmError(f"{rec['engine']} cannot run {rec['scenario']}: {rec['reason']}")
-    if rec["status"] in ("failed", "error"):
+    if rec["status"] == "error":
+        click.echo(f"pbm: {rec['reason']} on {rec['scenario']} (the harness's, not {rec['engine']}'s: its answer is"
+                   " in the record, unjudged)", err=True)
+        sys.exit(3)
+    if rec["status"] == "failed":
         click.echo(f"pbm: {rec['engine']} failed on {rec['scenario']}: {rec['reason']}", err=True)
         sys.exit(1)
 
@@ -133,7 +138,9 @@ def _print_record(rec: dict[str, Any]) -> None:
     from rich.table import Table
 
     con = Console()
-    head = f"[bold]{rec['scenario']}[/] on [bold]{rec['engine']}[/] ({rec.get('engine_version')})"
+    head = f"[bold]{rec['scenario']}[/] on [bold]{rec['engine']}[/]"
+    if rec.get("engine_version"):
+        head += f" ({rec['engine_version']})"
     if rec.get("dt"):
         head += f"  dt = {rec['dt']:g} s, {rec['steps']} steps"
     con.print(head)

@@ -65,6 +65,9 @@ class ParamSpec:
     choices: tuple[str, ...] | None = None
     required: bool = True
     hidden: bool = False  # made by the harness (derive), not settable
+    #: the value's shape where its count is free: ("n", 3) any number n ≥ 1 of 3-vectors, ("n",) of numbers;
+    #: None: the shape of the scenario's value (a list keeps its length, a list of vectors their lengths too)
+    shape: tuple[int | str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -289,6 +292,13 @@ class ModelSpec:
     def why_not(self, truth: str, request: Request) -> str | None:
         """None if ``truth``'s assumptions hold for ``request``, else why not (default: they hold)."""
         return None
+
+    def truth_used(self, name: str, request: Request) -> str:
+        """The name of the truth :meth:`truth` computes for ``name``: itself, or the general truth where
+        ``name``'s assumptions fail (what a failure of it is reported as)."""
+        if self.general_truth is not None and self.why_not(name, request) is not None:
+            return self.general_truth
+        return name
 
     def truth(self, name: str, request: Request) -> Truth:
         """The truth ``name`` for ``request``, or the general truth where its assumptions fail."""

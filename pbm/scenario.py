@@ -48,21 +48,58 @@ class Param(BaseModel):
         return self
 
 
-def _numbers(value: Any) -> list[float]:
-    """All numbers inside a (nested) value, for range and finiteness checks."""
+def _numbers(value: Any) -> list[float | int]:
+    """All numbers inside a (nested) value, for range and finiteness checks (integers kept exact: one beyond
+    2⁵³, or beyond the range of a double, is compared as itself)."""
     if isinstance(value, bool):
         return []
     if isinstance(value, (int, float)):
-        return [float(value)]
+        return [value]
     if isinstance(value, list):
         return [x for item in value for x in _numbers(item)]
     return []
 
 
+def shape_of(value: Any) -> tuple[int, ...] | None:
+    """(n,) for a list of n numbers, (n, k) for a list of n k-vectors, () for a number; None otherwise."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return ()
+    if isinstance(value, list) and value and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+        return (len(value),)
+    if (isinstance(value, list) and value and all(isinstance(x, list) for x in value)
+            and len({shape_of(x) for x in value}) == 1 and shape_of(value[0]) not in (None, ())
+            and len(shape_of(value[0])) == 1):
+        return (len(value), len(value[0]))
+    return None
+
+
+def check_shape(name: str, shape: tuple[int | str, ...], value: Any, unit: str = "") -> None:
+    """Raise ValueError unless ``value`` has ``shape`` (a symbolic size: any count ≥ 1), in one line that says
+    which entry is off."""
+    if not shape:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{name} must be a number{f' ({unit})' if unit else ''}, got {value!r}")
+        return
+    size, rest = shape[0], shape[1:]
+    what = f"a {size}-vector" if not rest and isinstance(size, int) else (
+        "a list of numbers" if not rest else f"a list of {rest[0]}-vectors")
+    if not isinstance(value, list):
+        raise ValueError(f"{name} must be {what}{f' ({unit})' if unit else ''}, got {value!r}")
+    if isinstance(size, int) and len(value) != size:
+        raise ValueError(f"{name} must have {size} components, got {len(value)}")
+    if not isinstance(size, int) and not value:
+        raise ValueError(f"{name} must list at least one entry")
+    for i, item in enumerate(value):
+        check_shape(f"{name}[{i}]", rest, item, unit)
+
+
 def check_param_value(name: str, param: Param | ParamSpec, value: Any) -> None:
-    """Raise ValueError if ``value`` is outside the parameter's declared range or choices."""
+    """Raise ValueError if ``value`` is outside the parameter's declared shape, range or choices."""
+    shape = getattr(param, "shape", None)
+    if shape is not None:
+        check_shape(name, shape, value, param.unit or "")
     for x in _numbers(value):
-        if not math.isfinite(x):
+        if isinstance(x, float) and not math.isfinite(x):
             raise ValueError(f"{name} must be finite, got {x!r}")
         unit = param.unit or ""
         if param.min is not None and (x < param.min or (param.exclusive_min and x == param.min)):
@@ -167,7 +204,7 @@ class Scenario(BaseModel):
                 known = ", ".join(k for k, p in self.params.items() if not p.hidden) or "none"
                 raise UnknownNameError(f"scenario {self.name} has no parameter {key!r} (parameters: {known})")
             param = self.params[key]
-            value = coerce_like(param.value, raw, f"{self.name}.{key}")
+            value = coerce_like(param.value, raw, f"{self.name}.{key}", self.spec.params[key].shape)
             try:
                 check_param_value(f"{self.name}.{key}", param, value)
                 check_param_value(f"{self.name}.{key}", self.spec.params[key], value)
@@ -253,11 +290,13 @@ def validate_positive(name: str, value: Any, unit: str = "s") -> float:
     return x
 
 
-def coerce_like(default: Any, raw: Any, where: str) -> Any:
+def coerce_like(default: Any, raw: Any, where: str, shape: tuple[int | str, ...] | None = None) -> Any:
     """Coerce ``raw`` (a CLI string or a Python value) to the type of ``default``.
 
     Strings are parsed as TOML values (``1.5``, ``[0, 1, 0]``, ``true``, ``"name"``), with a bare word
-    accepted for string parameters.  Lists keep their length and element type.
+    accepted for string parameters.  Lists of numbers (and of vectors) keep their element type and the
+    model's declared ``shape`` (a symbolic size is any count ≥ 1), else the default's lengths; integers stay
+    integers, however large.
     """
     if isinstance(raw, str) and not isinstance(default, str):
         try:
@@ -271,20 +310,29 @@ def coerce_like(default: Any, raw: Any, where: str) -> Any:
     if isinstance(default, (int, float)) and not isinstance(default, bool):
         if isinstance(raw, bool) or not isinstance(raw, (int, float)):
             raise ScenarioError(f"{where} must be a number, got {raw!r}")
-        if isinstance(default, int) and not isinstance(default, bool):
-            if float(raw) != int(raw):
+        if isinstance(default, int):  # an integer as itself (9007199254740993 is not a double)
+            if isinstance(raw, float) and not raw.is_integer():
                 raise ScenarioError(f"{where} must be an integer, got {raw!r}")
             return int(raw)
-        return float(raw)
+        try:
+            return float(raw)
+        except OverflowError:
+            raise ScenarioError(f"{where} must be a finite number, got an integer of {len(str(raw))} digits") from None
     if isinstance(default, str):
         return str(raw)
     if isinstance(default, list):
         if not isinstance(raw, list):
             raise ScenarioError(f"{where} must be a list like {default!r}, got {raw!r}")
-        if default and all(isinstance(x, (int, float)) for x in default) and len(raw) != len(default):
-            raise ScenarioError(f"{where} must have {len(default)} components, got {len(raw)}")
-        if default and not isinstance(default[0], (dict, list)):
-            return [coerce_like(default[0], x, where) for x in raw]
+        shape = shape if shape is not None else shape_of(default)  # declared, else the scenario value's
+        if shape is not None:
+            try:
+                check_shape(where, shape, raw)
+            except ValueError as exc:
+                raise ScenarioError(str(exc)) from None
+            first = default[0] if default else 0.0
+            like = first[0] if isinstance(first, list) and first else (0.0 if isinstance(first, list) else first)
+            return [coerce_like(like, x, where) if len(shape) == 1 else [coerce_like(like, y, where) for y in x]
+                    for x in raw]
         return raw
     return raw
 

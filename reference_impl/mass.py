@@ -14,14 +14,19 @@ from .shapes import Shape
 
 
 def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.float64]:
-    """c = Σ mᵢ xᵢ / Σ mᵢ, m.  ``positions_m`` is (n, d), ``masses_kg`` is (n,), all masses > 0."""
+    """c = Σ mᵢ xᵢ / Σ mᵢ, m.  ``positions_m`` is (n, d), ``masses_kg`` is (n,), all masses > 0.
+
+    Computed as Σ wᵢxᵢ with the weights wᵢ = (mᵢ/M)/Σⱼ(mⱼ/M), M the largest mass: no product or sum
+    overflows where c itself is representable (Σ mᵢxᵢ with masses of 1e308 would, and Σ mᵢ too), each term is
+    at most |xᵢ| and the partial sums at most max|xᵢ|."""
     x = np.asarray(positions_m, dtype=float)
     m = np.asarray(masses_kg, dtype=float)
     if x.ndim != 2 or m.shape != (x.shape[0],):
         raise ValueError(f"positions must be (n, d) and masses (n,), got {x.shape} and {m.shape}")
     if np.any(m <= 0):
         raise ValueError("every mass must be positive (kg)")
-    return (m[:, None] * x).sum(axis=0) / m.sum()
+    w = m / m.max()
+    return ((w / w.sum())[:, None] * x).sum(axis=0)
 
 
 def total_mass(masses_kg: ArrayLike) -> float:
