@@ -41,6 +41,8 @@ from scipy.special import ellipj
 
 #: decimal digits of the parameters' arithmetic: far beyond a double, so each parameter is rounded once
 DPS = 40
+#: |λt + u₀| up to which the phase is formed in double (its rounding ε·|u| ≤ 2e-13 of a radian)
+PHASE_IN_DOUBLE = 1e3
 #: the descending Landen steps stop once k′ reaches this: below it, m = 1 − k′² as a double would lose ε/k′²
 #: of 1 − m (at k′ = ½ the base evaluation's parameter is accurate to 4ε)
 LANDEN_STOP = 0.5
@@ -103,6 +105,7 @@ class TorqueFreeSolution:
     m1: float  # 1 − m, from the invariants
     kprime: float  # √(1 − m)
     K: float  # quarter period K(m) (inf on the separatrix)
+    exact: tuple = ()  # (λ, u₀, K) as mpmath numbers at DPS digits: the phase of a long run (:meth:`phase`)
 
     @property
     def energy(self) -> float:
@@ -114,10 +117,36 @@ class TorqueFreeSolution:
         """|H| = √(Σ Iᵢ²ωᵢ²), kg·m²/s."""
         return float(np.sqrt(np.sum((self.inertia * self.omega0) ** 2)))
 
+    def phase(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(w, n) with λt + u₀ = 2Kn + w, |w| ≤ K: the argument reduced to a quarter period either side.
+
+        In double, λt + u₀ carries ε·|λt| of rounding: beyond |λt| = 1e3 (a spin of 1e60 rad/s for 20 s has
+        |λt| ≈ 1e61, and its phase would be noise) it is formed from λ, u₀ and K at DPS + log₁₀|λt| digits."""
+        u = self.lam * t + self.u0
+        if not np.isfinite(self.K):
+            return u, np.zeros_like(u)
+        if np.abs(u).max(initial=0.0) <= PHASE_IN_DOUBLE or not self.exact:
+            n = np.round(u / (2 * self.K))
+            return u - 2 * self.K * n, n
+        lam, u0, K = self.exact
+        w, n = np.empty_like(t), np.empty_like(t)
+        with mpmath.workdps(DPS + int(math.log10(np.abs(u).max()))):
+            for i, x in enumerate(t.tolist()):
+                ui = lam * mpmath.mpf(x) + u0
+                ni = mpmath.nint(ui / (2 * K))
+                w[i], n[i] = float(ui - 2 * K * ni), float(ni % 2)  # only n's parity is needed
+        return w, n
+
     def omega(self, t_s: ArrayLike) -> NDArray[np.float64]:
         """ω(t) in the body frame, rad/s, shape (k, 3) for k times."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
-        sn, cn, dn = jacobi(self.lam * t + self.u0, self.m, self.kprime, self.K)
+        if self.kprime == 0:
+            sn, cn, dn = jacobi(self.lam * t + self.u0, self.m, 0.0, self.K)
+        else:
+            w, n = self.phase(t)
+            sign = 1.0 - 2.0 * (n % 2)
+            sn, cn, dn = _reduced(w, self.m, self.kprime)
+            sn, cn = sign * sn, sign * cn
         a, b, c = self.order
         out = np.empty((len(t), 3))
         out[:, a] = self.amplitudes[0] * cn
@@ -217,5 +246,5 @@ def solve(inertia: ArrayLike, omega0: ArrayLike) -> TorqueFreeSolution:
         if ((Ic - Ib) * perm_sign > 0) != (C * A > 0):
             lam = -lam
         out = TorqueFreeSolution(I, w0, (a, b, c), np.array([float(A), float(B), float(C)]), float(lam), float(u0),
-                                 float(m), float(m1), float(mpmath.sqrt(m1)), float(K))
+                                 float(m), float(m1), float(mpmath.sqrt(m1)), float(K), (lam, u0, K))
     return out

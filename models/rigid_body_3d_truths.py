@@ -33,15 +33,18 @@ it, the first pass's own time is set by ω₀ alone, which every implementation 
 from __future__ import annotations
 
 import math
+from decimal import Decimal
+from fractions import Fraction
 from typing import Any
 
+import mpmath
 import numpy as np
 
 from comparisons import elliptic, theory
 from pbm.model import Tolerance, Truth
 from pbm.protocol import Request
 
-from .common import first_order_sample_bounds, first_order_tolerance, params_key
+from .common import first_order_sample_bounds, first_order_tolerance, norms, params_key
 
 #: the first-order theory holds while the scheme's drift of D_b stays within this fraction of it (above)
 D_B_FRACTION = 1 / 3
@@ -153,15 +156,23 @@ def orbit(sol, inertia: np.ndarray, t_end: float) -> tuple[np.ndarray, np.ndarra
     return w, euler_rates(inertia, w)
 
 
+def _scales(sol, inertia: np.ndarray) -> tuple[float, float]:
+    """(S, I_max): |ω₀|'s largest component and the largest moment.  Euler's equations depend on the moments'
+    ratios only and are homogeneous in ω (ω̇ = S²·f(ω/S)): the integrals below work on ω/S and I/I_max, of order
+    one, and their callers put the scales back — sums like Σ I(I − I_b)ω̇² overflow for a box of 1e27 m
+    spinning at 1e42 rad/s, the ratios they are compared in do not."""
+    return float(np.max(np.abs(sol.omega0))), float(np.max(inertia))
+
+
 def _integral(sol, inertia: np.ndarray, fn, times: np.ndarray, t_end: float) -> np.ndarray:
-    """∫₀ᵗ fn(ω, ω̇) ds along the exact motion at each t of ``times``, for fn of the squares of ω and ω̇ (rows):
-    those repeat every half period 2K/|λ| of the elliptic solution, so one period is integrated (trapezoid on
-    :data:`PER_PERIOD` points) and repeated; a run shorter than that, or a motion without a period, on its own
-    grid."""
+    """∫₀ᵗ fn(ω/S, ω̇/S²) ds (s) along the exact motion at each t of ``times`` (:func:`_scales`), for fn of the
+    squares of ω and ω̇ (rows): those repeat every half period 2K/|λ| of the elliptic solution, so one period is
+    integrated (trapezoid on :data:`PER_PERIOD` points) and repeated; a run shorter than that, or a motion
+    without a period, on its own grid."""
     period = _period(sol)
     span = min(period, t_end)
     s = np.linspace(0.0, span, PER_PERIOD + 1)
-    w = sol.omega(s)
+    w = sol.omega(s) / _scales(sol, inertia)[0]
     g = fn(w, euler_rates(inertia, w))
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (g[1:] + g[:-1]) * np.diff(s))])
     if span >= t_end:
@@ -171,14 +182,28 @@ def _integral(sol, inertia: np.ndarray, fn, times: np.ndarray, t_end: float) -> 
 
 
 def energy_rate(inertia: np.ndarray):
-    """ω̇ᵀIω̇ of each row, J/s² (the lecture scheme gains ½dt·ω̇ᵀIω̇ of energy per second to first order)."""
-    return lambda w, wd: np.sum(inertia * wd * wd, axis=1)
+    """ω̇ᵀIω̇/(Σ Iω₀²) of each row, 1/s², on ω/S (:func:`_scales`; the lecture scheme gains ½dt·ω̇ᵀIω̇ of
+    energy per second to first order, relative: S²·dt times this per second)."""
+    I = np.asarray(inertia, dtype=float)
+
+    def rate(w, wd):
+        return np.sum(I / I.max() * wd * wd, axis=1)
+
+    return rate
+
+
+def _relative_energy_rate(sol, inertia: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(S²/2T)·(the scaled rate ∫ or max of ω̇ᵀÎω̇): the relative energy gain per unit dt."""
+    I = np.asarray(inertia, dtype=float)
+    S, imax = _scales(sol, I)
+    two_t_scaled = float(np.sum(I / imax * (sol.omega0 / S) ** 2))
+    return S * S * values / two_t_scaled
 
 
 def first_order_energy_gain(sol, inertia: np.ndarray, t: np.ndarray, dt: float) -> np.ndarray:
     """The lecture scheme's relative energy gain at each t to first order, (dt/2T)·∫₀ᵗ ω̇ᵀIω̇: explicit Euler
     adds exactly ½dt²·fᵀIf each step (ωᵀI f = 0)."""
-    return 0.5 * dt * _integral(sol, inertia, energy_rate(inertia), t, float(t[-1])) / sol.energy
+    return dt * _relative_energy_rate(sol, inertia, _integral(sol, inertia, energy_rate(inertia), t, float(t[-1])))
 
 
 def judged_until(sol, inertia: np.ndarray, dt: float, t_end: float) -> tuple[float, str | None]:
@@ -193,37 +218,58 @@ def judged_until(sol, inertia: np.ndarray, dt: float, t_end: float) -> tuple[flo
         return t_end, None
     I = np.asarray(inertia, dtype=float)
     b = int(np.argsort(I)[1])
-    wgt = I * (I - I[b])
+    S, imax = _scales(sol, I)
+    wgt = I / imax * ((I - I[b]) / imax)
     period = _period(sol)
-    d_b = abs(float(elliptic.excesses(I, sol.omega0)[b]))
+    d_b = elliptic.excesses(I, sol.omega0)[b]
+    d_b_scaled = abs(float(d_b / (Fraction(imax) ** 2 * Fraction(S) ** 2)))  # D_b/(I_max·S)², exactly
     at = np.array([t1, period])
-    g1, gp = _integral(sol, I, lambda w, wd: wd * wd @ wgt, at, t1 + period)
-    r1, rp = 4 * np.finfo(float).eps / dt * _integral(sol, I, lambda w, wd: w * w @ np.abs(wgt), at, t1 + period)
+    # D_b's drift and rounding relative to D_b (on ω/S and I/I_max: the drift carries ω̇² ∝ S⁴, the rest S²)
+    g1, gp = dt * S * S * _integral(sol, I, lambda w, wd: wd * wd @ wgt, at, t1 + period) / d_b_scaled
+    r1, rp = 4 * np.finfo(float).eps / dt * _integral(sol, I, lambda w, wd: w * w @ np.abs(wgt), at,
+                                                      t1 + period) / d_b_scaled
 
-    def moved(j: int) -> float:  # the scheme's drift of D_b at the j-th pass, kg²·m⁴/s²
-        return dt * abs(g1 + j * gp) + r1 + j * rp
+    def moved(j: int) -> float:  # the scheme's drift of D_b at the j-th pass, a fraction of D_b
+        return abs(g1 + j * gp) + r1 + j * rp
 
     n = int((t_end - t1) // period)  # passes j = 0 … n
-    if moved(n) <= D_B_FRACTION * d_b and moved(0) <= D_B_FRACTION * d_b:
+    if moved(n) <= D_B_FRACTION and moved(0) <= D_B_FRACTION:
         return t_end, None
     lo, hi = -1, n  # moved(lo) ≤ the limit < moved(hi), the sublevel set of a convex function being an interval
-    if moved(0) > D_B_FRACTION * d_b:
+    if moved(0) > D_B_FRACTION:
         hi = 0
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        lo, hi = (mid, hi) if moved(mid) <= D_B_FRACTION * d_b else (lo, mid)
+        lo, hi = (mid, hi) if moved(mid) <= D_B_FRACTION else (lo, mid)
     t_pass = t1 + hi * period
-    t_star = float(t_pass - 0.5 * sol.K / abs(sol.lam))
-    drift, rounding = dt * abs(g1 + hi * gp), r1 + hi * rp
+    t_star = max(0.0, float(t_pass - 0.5 * sol.K / abs(sol.lam)))  # a first pass this early: from the start
+    drift, rounding = abs(g1 + hi * gp), r1 + hi * rp
     cause = "rounding" if rounding > drift else "its first-order error"
     why = (f"at its pass by the middle axis at {t_pass:.6g} s the lecture scheme at dt = {dt:g} s has moved"
-           f" H² − 2T·I_mid = {d_b:.3g} kg²·m⁴/s² by up to {drift + rounding:.2g} (mostly {cause}), more"
-           f" than {D_B_FRACTION:.2g} of it: its later motion is not predicted to first order, so ω, the flips"
-           f" and the energy are judged up to {t_star:.6g} s")
+           f" H² − 2T·I_mid = {Decimal(d_b.numerator) / d_b.denominator:.3g} kg²·m⁴/s² by up to {drift + rounding:.2g}"
+           f" of its value (mostly {cause}), more than {D_B_FRACTION:.2g}: its later motion is not predicted to"
+           f" first order, so ω, the flips and the energy are judged up to {t_star:.6g} s")
     return t_star, why
 
 
 _E1_PERIOD: dict[str, tuple] = {}
+
+
+def _periods(sol, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n, s) with t = nP + s, 0 ≤ s < P = 4K/|λ| the period of ω: from the solution's phase (reduced in
+    extended precision where a run spans many periods, :meth:`comparisons.elliptic.TorqueFreeSolution.phase`)."""
+    period = 4 * sol.K / abs(sol.lam)
+    if float(np.max(t)) / period <= elliptic.PHASE_IN_DOUBLE:
+        n = np.floor(t / period)
+        return n, t - n * period
+    lam, u0, K = sol.exact
+    n, s = np.empty_like(t), np.empty_like(t)
+    with mpmath.workdps(elliptic.DPS + int(math.log10(float(np.max(t)) / period))):
+        P = 4 * K / abs(lam)
+        for i, x in enumerate(t.tolist()):
+            ni = mpmath.floor(mpmath.mpf(x) / P)
+            n[i], s[i] = float(ni), float(mpmath.mpf(x) - ni * P)
+    return n, s
 
 
 def leading_error(req: Request, sol, t: np.ndarray, general: bool) -> np.ndarray:
@@ -256,8 +302,8 @@ def leading_error(req: Request, sol, t: np.ndarray, general: bool) -> np.ndarray
         affine[:3, :3], affine[:3, 3] = end[:9].reshape(3, 3), end[9:]
         _E1_PERIOD[key] = (period, dense, affine)
     period, dense, affine = _E1_PERIOD[key]
-    n = np.floor(t / period)
-    z = dense(t - n * period).T  # (k, 12): Φ(s) and e₁(s)
+    n, s = _periods(sol, t)
+    z = dense(s).T  # (k, 12): Φ(s) and e₁(s)
     out = np.empty((len(t), 3))
     for k in np.unique(n):
         rows = n == k
@@ -298,20 +344,23 @@ def torque_free(req: Request, general: bool = False) -> Truth:
     sol = motion(req, general)
     t = req.sample_times()
     w = sol.omega(t)
-    e1 = leading_error(req, sol, t, general)
     t_star, why = (req.duration, None) if general else judged_until(sol, I, req.dt, req.duration)
     inside = t <= t_star
+    e1 = np.full((len(t), 3), np.inf)  # e₁ only where it judges (beyond t* it is not a prediction)
+    e1[inside] = leading_error(req, sol, t[inside], general) if t[inside][-1] > 0 else 0.0
     scale = float(np.abs(w).max())
     # δT = Σ Iᵢωᵢδωᵢ ≤ |Iω|·|δω| and |Iω| = |H| is constant: relative drift ≤ 2|H|·|δω|/(2T); beyond t* the
     # scheme's own gain, ½dt²·fᵀIf per step, at most the exact orbit's largest rate (×1.25) for the rest
-    e1n = np.linalg.norm(e1, axis=1)
+    e1n = norms(e1, axis=1)
     e1_max = float(e1n[inside].max())
     omega_tol = first_order_tolerance(e1_max, req.dt, req.steps, scale, "ω over the run" if why is None
                                       else f"ω up to {t_star:.6g} s")
     drift_bound = 2 * sol.momentum * e1_max * req.dt / (2 * sol.energy)
     if why is not None:
         wg, wdg = orbit(sol, I, req.duration)
-        drift_bound += 0.5 * req.dt * (req.duration - t_star) * float(energy_rate(I)(wg, wdg).max()) / sol.energy
+        S = _scales(sol, I)[0]
+        rate_max = float(energy_rate(I)(wg / S, wdg / S**2).max())
+        drift_bound += req.dt * (req.duration - t_star) * _relative_energy_rate(sol, I, np.array(rate_max))
     bounds = first_order_sample_bounds(e1n, req.dt, req.steps, scale)
     bounds[~inside] = np.inf
     # flips closer than two samples cannot be told apart in a sampled trajectory (nor listed by the million)

@@ -78,3 +78,58 @@ def test_an_engine_failure_is_exit_1_with_its_record():
     rec = json.loads(done.stdout)
     assert rec["status"] == "failed" and "the engine's own failure" in rec["reason"]
     assert done.stderr.strip().splitlines()[-1].startswith("pbm: test_raise failed on free_fall")
+
+
+# -- the truth's cost, and its failure, are the truth's (issue 19) -----------------------------------------
+
+@pytest.mark.parametrize("args, truth", [
+    # the body spun up by 1 N·m on 1e-4 kg·m² without drag turns 7.6e5 rad in 20 s while thrust turns with it
+    (["hovercraft_turn", "--set", "inertia=0.0001", "--set", "kd=0", "--duration", "20"], "rigid2d_ode"),
+    # a symmetric box (the ODE truth over the whole run) at 4e5 rad/s: 1.4e7 rad in 20 s
+    (["torque_free_stable", "--set", "size=[0.4,0.4,0.9]", "--set", "omega0=[4e5,1,1]"], "torque_free"),
+])
+def test_a_truth_predicted_beyond_the_limit_is_refused_before_the_run(capsys, args, truth):
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", *args])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and f"the truth {truth} of {args[0]} is predicted to take" in err
+    assert "rad" in err and "--max-seconds" in err and "shorter --duration" in err
+
+
+def test_the_truths_cost_is_predicted_from_the_request_alone():
+    """The prediction is the model's (ModelSpec.truth_cost), made before anything runs: the elliptic truth
+    integrates one period whatever the run's length; the 2D body's grows with how far it turns while pushed;
+    a closed form costs nothing; the issue's stiff commands are predicted at a few seconds at most."""
+    stable = catalog.get("torque_free_stable")
+    short, long = (stable.spec.truth_cost("torque_free", stable.request(duration=d))[0] for d in (20.0, 2000.0))
+    assert short == long
+    turn = catalog.get("hovercraft_turn")
+    slow, fast = (turn.spec.truth_cost("rigid2d_ode", turn.request(overrides={"inertia": i, "kd": 0.0}))[0]
+                  for i in (1.0, 1e-3))
+    assert fast > 100 * slow
+    assert catalog.get("free_fall").spec.truth_cost("parabola", catalog.get("free_fall").request()) == (0.0, "")
+    for ov in ({"inertia": 0.01, "kd": 100}, {"mass": 0.01, "kd": 100}):
+        assert turn.spec.truth_cost("rigid2d_ode", turn.request(overrides=ov, duration=3.0))[0] < 5
+
+
+def test_a_truth_that_fails_is_reported_as_the_truth_that_ran(monkeypatch, capsys):
+    """hovercraft_turn asks for the closed form, which does not apply (the thrusters switch): the ODE truth
+    runs.  If it fails the record is status error, naming rigid2d_ode (not the closed form, not the engine),
+    keeps the reference's answer, and `pbm run` says so with exit 3 and no "(None)" for a known version."""
+    from models import rigid_body_2d
+
+    def broken(req):
+        raise FloatingPointError("the ODE blew up")
+
+    monkeypatch.setitem(rigid_body_2d.SPEC.truths, "rigid2d_ode", broken)
+    rec = run_case("hovercraft_turn", trajectories=False)
+    assert rec["status"] == "error" and rec["values"]["final_position"]
+    assert rec["reason"] == "the truth rigid2d_ode failed: FloatingPointError: the ODE blew up"
+    assert rec["engine_version"]
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", "hovercraft_turn"])
+    assert exit_.value.code == 3
+    out, err = capsys.readouterr()
+    assert err.strip().splitlines()[-1].startswith("pbm: the truth rigid2d_ode failed: FloatingPointError")
+    assert "not reference's" in err and "(None)" not in out and "hovercraft_turn on reference (pbm-harness" in out

@@ -182,3 +182,137 @@ def test_readme_lists_every_scenario():
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     missing = [n for n, s in catalog.catalog().items() if s.hard_case is None and f"`{n}`" not in readme]
     assert not missing, f"README's scenario table lacks {missing}"
+
+
+# -- validation that matches the models (issue 19) ---------------------------------------------------------
+
+def _declared_counts():
+    """(scenario, symbol, the parameters counted by it) for every count a model declares free
+    (ParamSpec.shape with a symbolic first size), on the first catalog scenario of that model."""
+    seen, out = set(), []
+    for name, sc in sorted(catalog.catalog().items()):
+        groups: dict[str, list[str]] = {}
+        for key, p in sc.spec.params.items():
+            if p.shape and isinstance(p.shape[0], str) and key in sc.params and not p.hidden:
+                groups.setdefault(p.shape[0], []).append(key)
+        for symbol, keys in groups.items():
+            if (sc.model, symbol) not in seen:
+                seen.add((sc.model, symbol))
+                out.append((name, symbol, tuple(keys)))
+    return out
+
+
+COUNTS = _declared_counts()
+
+
+def test_the_models_declare_their_free_counts():
+    """The point masses and Newton's forces and particles are counted freely (the models take any number)."""
+    assert {(catalog.get(n).model, s) for n, s, _ in COUNTS} >= {("center_of_mass", "n"), ("newton", "forces"),
+                                                               ("newton", "particles")}
+
+
+@pytest.mark.parametrize("name, symbol, keys", COUNTS)
+def test_a_free_count_can_change_and_the_reference_answers(name, symbol, keys):
+    """One more and one fewer of everything a free count counts (the last entry repeated, or dropped) is a
+    valid request the reference answers and passes; a mismatch between the lists is one line naming them."""
+    from comparisons.run import run_case
+
+    sc = catalog.get(name)
+    for change in (lambda v: v + [v[-1]], lambda v: v[:-1] or v):
+        ov = {k: change(list(sc.params[k].value)) for k in keys}
+        rec = run_case(sc, "reference", overrides=ov, trajectories=False)
+        assert rec["status"] == "ok" and rec["passed"], (ov, rec.get("reason"), rec.get("checks"))
+    if len(keys) > 1:
+        with pytest.raises(ScenarioError) as exc:
+            sc.request(overrides={keys[0]: list(sc.params[keys[0]].value) + [sc.params[keys[0]].value[-1]]})
+        assert "\n" not in str(exc.value) and keys[0] in str(exc.value)
+
+
+@pytest.mark.parametrize("name, symbol, keys", COUNTS)
+def test_each_entry_keeps_its_declared_length(name, symbol, keys):
+    """An entry of a free count with the wrong length (a 2-vector force) is one line naming the entry."""
+    sc = catalog.get(name)
+    for key in keys:
+        shape = sc.spec.params[key].shape
+        if len(shape) < 2:
+            continue
+        value = [list(v) for v in sc.params[key].value]
+        value[0] = value[0][:-1]
+        with pytest.raises(ScenarioError) as exc:
+            sc.request(overrides={key: value})
+        assert f"{name}.{key}[0] must have {shape[1]} components" in str(exc.value) and "\n" not in str(exc.value)
+        with pytest.raises(ScenarioError, match="at least one"):
+            sc.request(overrides={key: []})
+
+
+def _integer_params():
+    return sorted({(name, key) for name, sc in catalog.catalog().items() for key, p in sc.params.items()
+                   if isinstance(p.value, int) and not isinstance(p.value, bool) and not p.hidden
+                   and sc.spec.params[key].max is None})
+
+
+@pytest.mark.parametrize("name, key", _integer_params())
+def test_integers_stay_integers_however_large(name, key):
+    """2⁵³ + 1 (not a double) and 2⁶⁴ are integers: kept exactly, or refused for the run's size, never "must be
+    an integer"; 3.5 is not one, 3.0 is 3."""
+    from pbm.scenario import SizeError, SizeLimits
+
+    sc = catalog.get(name)
+    for big in (2**53 + 1, 2**64):
+        try:
+            req = sc.request(overrides={key: str(big)}, limits=SizeLimits())
+        except SizeError:
+            continue
+        assert req.params[key] == big and isinstance(req.params[key], int)
+    with pytest.raises(ScenarioError, match="must be an integer"):
+        sc.request(overrides={key: "3.5"})
+    assert sc.resolve({key: "3.0"})[key] == 3
+
+
+def test_the_seed_is_used_exactly():
+    """seed = 2⁵³ + 1 draws other velocities than 2⁵³ (the double both round to)."""
+    sc = catalog.get("particle_explosion")
+    a = sc.request(overrides={"seed": str(2**53 + 1), "n": "3"}).params["initial_velocities"]
+    b = sc.request(overrides={"seed": str(2**53), "n": "3"}).params["initial_velocities"]
+    assert a != b
+
+
+def test_an_integer_beyond_the_doubles_for_a_real_parameter_is_one_line():
+    with pytest.raises(ScenarioError, match="must be a finite number") as exc:
+        catalog.get("free_fall").request(overrides={"mass": "1" + "0" * 400})
+    assert "\n" not in str(exc.value)
+
+
+def test_the_scenario_texts_state_their_numbers_right():
+    """hard_large_step: dt = 1 s against the nutation period 4K/|λ| (written here with mpmath's K and the
+    invariants, 50 digits): 1.693 s, so 0.59×; hard_tunnelling: the ball thrown down at 40 m/s from 1 m hits
+    at t₁ = (√(v₀² + 2gh) − v₀)/g, leaves at 0.9·√(v₀² + 2gh) and at t = 1 s is 30.66 m up at 26.66 m/s."""
+    import re
+
+    import mpmath
+
+    sc = catalog.get("hard_large_step")
+    req = sc.request()
+    with mpmath.workdps(50):
+        I = sorted(mpmath.mpf(x) for x in req.params["inertia_diagonal"])
+        w = [mpmath.mpf(x) for x in req.params["omega0"]]
+        I_xyz = [mpmath.mpf(x) for x in req.params["inertia_diagonal"]]
+        two_t = sum(i * x * x for i, x in zip(I_xyz, w))
+        h2 = sum((i * x) ** 2 for i, x in zip(I_xyz, w))
+        Ia, Ib, Ic = (I[0], I[1], I[2]) if h2 > two_t * I[1] else (I[2], I[1], I[0])
+        m = (Ib - Ia) * (two_t * Ic - h2) / ((Ic - Ib) * (h2 - two_t * Ia))
+        lam = mpmath.sqrt((Ic - Ib) * (h2 - two_t * Ia) / (Ia * Ib * Ic))
+        period = float(4 * mpmath.ellipk(m) / lam)
+    text = re.search(r"([\d.]+)× the ([\d.]+) s nutation period", sc.checks)
+    assert float(text.group(2)) == pytest.approx(period, abs=5e-4)
+    assert float(text.group(1)) == pytest.approx(sc.time.dt / period, abs=5e-3)
+    tun = catalog.get("hard_tunnelling")
+    p = tun.defaults()
+    g, h, v0, e = -p["g"][1], p["x0"][1], -p["v0"][1], p["restitution"]
+    v_hit = math.sqrt(v0 * v0 + 2 * g * h)
+    t1 = (v_hit - v0) / g
+    up = e * v_hit
+    height, speed = up * (1 - t1) - 0.5 * g * (1 - t1) ** 2, up - g * (1 - t1)
+    stated = re.search(r"exact ball is ([\d.]+) m up at ([\d.]+) m/s", tun.hard_case["survive"])
+    assert float(stated.group(1)) == pytest.approx(height, abs=5e-3)
+    assert float(stated.group(2)) == pytest.approx(speed, abs=5e-3)

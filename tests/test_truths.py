@@ -57,11 +57,26 @@ def test_flip_times_are_sign_changes_of_the_middle_axis():
     assert np.diff(flips) == pytest.approx(np.full(len(flips) - 1, sol.period() / 2), rel=1e-9)
 
 
-def test_separatrix_and_symmetric_bodies_are_refused():
-    with pytest.raises(ValueError, match="separatrix"):
+def test_steady_spins_and_symmetric_bodies_are_refused():
+    with pytest.raises(ValueError, match="steady spin"):
         elliptic.solve([1.0, 2.0, 3.0], [0.0, 1.0, 0.0])
     with pytest.raises(ValueError, match="distinct"):
         elliptic.solve([1.0, 1.0, 3.0], [0.1, 1.0, 0.0])
+
+
+def test_the_separatrix_itself_is_the_hyperbolic_solution():
+    """I = (1, 5, 9), ω₀ = (3, 1, 1): D_b = 1·(1 − 5)·9 + 9·(9 − 5)·1 = 0 exactly (m = 1), and ω_b = B tanh,
+    ω_a, ω_c ∝ sech: the body creeps towards the middle axis and never reaches it.  Against DOP853 (4 s, rtol
+    1e-12: the approach is stable in forward time), with the invariants exact."""
+    I, w0 = np.array([1.0, 5.0, 9.0]), np.array([3.0, 1.0, 1.0])
+    sol = elliptic.solve(I, w0)
+    assert sol.kprime == 0 and sol.K == math.inf and len(sol.flip_times(4.0)) == 0
+    t = np.linspace(0, 4, 41)
+    ode = solve_ivp(euler_rhs, (0, 4), w0, args=(I,), method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t).y.T
+    np.testing.assert_allclose(sol.omega(t), ode, rtol=0, atol=1e-9)
+    w = sol.omega(t)
+    assert np.abs(np.sum(I * w * w, axis=1) / np.sum(I * w0 * w0) - 1).max() < 1e-13
+    assert w[-1, 1] == pytest.approx(math.sqrt(float(-elliptic.excesses(I, w0)[2]) / (5 * 4)), rel=1e-3)
 
 
 def test_rigid2d_ode_truth_matches_the_closed_form():
@@ -417,13 +432,12 @@ def _symmetric_top(I: np.ndarray, w0: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("size, omega0, why", [
     ([0.4, 0.4, 0.9], [1.0, 0.5, 4.0], "two principal moments are equal"),
-    ([0.1, 0.4, 0.9], [1e-6, 4.0, 1e-6], "cancel"),  # near the separatrix: m = 1 − 2e-14
     ([0.1, 0.4, 0.9], [4.0, 0.0, 0.0], "steady spin"),  # the elliptic amplitudes are 0
 ])
 def test_the_torque_free_truth_falls_back_to_the_ode(size, omega0, why):
-    """Where the Jacobi-elliptic solution does not apply (a symmetric box, a steady spin) or loses its
-    accuracy (ω₀ near the separatrix: 1 − m is a few ulps), the truth is the ODE; it matches the symmetric
-    top's closed form and the steady spin exactly, and the reference passes it."""
+    """Where there is no Jacobi-elliptic solution (a symmetric box, a steady spin) the truth is the ODE; it
+    matches the symmetric top's closed form and the steady spin exactly, and the reference passes it.  (Near
+    the separatrix the elliptic solution now holds: tests/test_truths_edges.py.)"""
     ov = {"size": size, "omega0": omega0}
     req = catalog.get("torque_free_stable").request(overrides=ov, duration=2.0)
     tr = compute_truth("torque_free", req)
@@ -442,10 +456,10 @@ def test_the_torque_free_truth_falls_back_to_the_ode(size, omega0, why):
 
 
 def test_the_elliptic_solution_is_accurate_near_a_steady_spin():
-    """ω₀ = (4, 1e-6, 1e-6), near a steady spin about the major axis: H² − 2T·Iᵢ summed term by term
-    (elliptic.excess) keeps the small amplitudes to full precision, so the elliptic solution's small
+    """ω₀ = (4, 1e-6, 1e-6), near a steady spin about the major axis: H² − 2T·Iᵢ taken exactly, term by term
+    (elliptic.excesses) keeps the small amplitudes to full precision, so the elliptic solution's small
     components match Radau at rtol 1e-13 to 1e-12 of themselves (written as the difference of H² and 2T·I_c
-    they kept two digits, 0.5 % off), and the truth uses it.  Near the middle axis it still does not."""
+    in double they kept two digits, 0.5 % off), and the truth uses it."""
     I = np.array(rigid_body_3d.RigidBody3D().derive({"mass": 10.0, "size": [0.1, 0.4, 0.9]})["inertia_diagonal"])
     t = np.linspace(0, 2, 21)
     for w0 in ([4.0, 1e-6, 1e-6], [1e-6, 1e-6, 4.0]):
@@ -455,8 +469,8 @@ def test_the_elliptic_solution_is_accurate_near_a_steady_spin():
         assert rigid_body_3d.elliptic_why_not(I, w0) is None
     w = np.array([4.0, 1e-6, 1e-6])  # axis 0 has the largest moment: 2T·I₀ − H² as a difference cancels
     two_t, h2 = float(np.sum(I * w * w)), float(np.sum((I * w) ** 2))
-    assert abs((two_t * I[0] - h2) + elliptic.excess(I, w, 0)) > 1e-3 * abs(elliptic.excess(I, w, 0))
-    assert "cancel" in rigid_body_3d.elliptic_why_not(I, [1e-6, 4.0, 1e-6])
+    d0 = float(elliptic.excesses(I, w)[0])
+    assert abs((two_t * I[0] - h2) + d0) > 1e-3 * abs(d0)
 
 
 @pytest.mark.parametrize("scenario, overrides, message", [

@@ -42,12 +42,15 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, Phase, event, given, settings
+from hypothesis import HealthCheck, Phase, assume, event, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from comparisons.run import run_case
+from independent_truths import evaluation_bound, mp_elliptic
+from models.rigid_body_3d_truths import elliptic_why_not, motion
 from pbm import scenario as catalog
+from pbm.errors import PbmError
 from pbm.protocol import Request
 
 SCENARIOS = catalog.catalog()
@@ -124,15 +127,56 @@ def thrusters(draw, default: list[dict]) -> list[dict]:
 @st.composite
 def schedule(draw, names: list[str], horizon: float) -> list[dict]:
     """0–3 segments {start ≤ end, thrusters}: some from 0, some ending before the run does, some after it,
-    at any time (between steps too)."""
+    at any time (between steps too), some far past it (up to 1e300 s)."""
     out = []
     for _ in range(draw(st.integers(0, 3))):
         a, b = sorted([draw(st.floats(0.0, 1.5 * horizon, allow_nan=False)) for _ in range(2)])
         if draw(st.booleans()):
             a = 0.0
-        out.append({"start": a, "end": b if draw(st.booleans()) else 1e9,
+        end = draw(st.sampled_from([b, 1e9, 10.0 ** draw(st.floats(10.0, 300.0))]))
+        out.append({"start": a, "end": end,
                     "thrusters": draw(st.lists(st.sampled_from(names), unique=True, max_size=len(names)))})
     return out
+
+
+def _decades(draw, lo: float, hi: float) -> float:
+    return 10.0 ** draw(st.floats(lo, hi))
+
+
+#: the regions of issue 19, drawn beside the plain ranges: spins within 1e-9 … 1e-3 of the middle axis, drag
+#: rates k/m or k/I up to 1e6 s⁻¹, and magnitudes across the doubles' range
+REGIONS = {"rigid_body_3d": ("plain", "middle_axis", "magnitude"), "rigid_body_2d": ("plain", "stiff"),
+           "center_of_mass": ("plain", "magnitude"), "newton": ("plain", "magnitude")}
+
+
+def edge(draw, sc: catalog.Scenario, out: dict[str, Any], region: str | None = None) -> str:
+    """Move a plain draw into one of its model's :data:`REGIONS` (in place); the region's name."""
+    if region is None:  # (models without regions draw nothing more: their draws are as they were)
+        region = draw(st.sampled_from(REGIONS[sc.model])) if sc.model in REGIONS else "plain"
+    sign = lambda: draw(st.sampled_from([-1.0, 1.0]))  # noqa: E731
+    if region == "middle_axis":  # ω₀ within δ·|ω_mid| of the middle axis, δ from 1e-9 to 1e-3
+        mid = int(np.argsort(sc.spec.derive({**sc.defaults(), **out})["inertia_diagonal"])[1])
+        w = _decades(draw, -1.0, 2.0)
+        out["omega0"] = [sign() * w if i == mid else sign() * w * _decades(draw, -9.0, -3.0) for i in range(3)]
+    elif region == "magnitude" and sc.model == "rigid_body_3d":  # the spin, the box and its mass over decades
+        spin = _decades(draw, -60.0, 60.0)
+        out["omega0"] = [x * spin for x in out["omega0"]]
+        scale = _decades(draw, -30.0, 30.0)
+        out["size"] = [x * scale for x in out["size"]]
+        out["mass"] *= _decades(draw, -60.0, 60.0)
+    elif region == "stiff":  # k/m or k/I from 1e3 to 1e6 s⁻¹
+        out["kd"] = _decades(draw, 3.0, 6.0) * min(out["mass"], out["inertia"])
+    elif region == "magnitude" and sc.model == "center_of_mass":
+        scale = _decades(draw, -300.0, 300.0)
+        out["positions"] = [[x * scale for x in pos] for pos in out["positions"]]
+        out["masses"] = [x * _decades(draw, -300.0, 305.0) for x in out["masses"]]
+    elif region == "magnitude" and sc.model == "newton":  # products of two of them up to ~1e300
+        for key in ("velocity", "forces", "application_points", "particle_positions", "particle_velocities"):
+            scale = _decades(draw, -140.0, 140.0)
+            out[key] = [x * scale for x in out[key]] if key == "velocity" else [[x * scale for x in v] for v in out[key]]
+        out["mass"] *= _decades(draw, -100.0, 100.0)
+        out["particle_masses"] = [x * _decades(draw, -20.0, 20.0) for x in out["particle_masses"]]
+    return region
 
 
 @st.composite
@@ -147,8 +191,9 @@ def events(draw) -> list[dict]:
 
 
 @st.composite
-def overrides(draw, sc: catalog.Scenario) -> dict[str, Any]:
-    """Valid values for every documented parameter of ``sc``."""
+def overrides(draw, sc: catalog.Scenario, region: str | None = None) -> dict[str, Any]:
+    """Valid values for every documented parameter of ``sc``, in one of its model's :data:`REGIONS` (drawn,
+    or ``region``)."""
     out: dict[str, Any] = {}
     horizon = sc.time.duration if sc.time else 1.0
     for key, p in sc.params.items():
@@ -170,6 +215,11 @@ def overrides(draw, sc: catalog.Scenario) -> dict[str, Any]:
         out["speed_min"], out["speed_max"] = sorted([out["speed_min"], out["speed_max"]])
     if sc.model == "rigid_body_3d" and not any(abs(w) > 1e-100 for w in out["omega0"]):
         out["omega0"][0] = 1.0  # a body at rest has no rotation to compare
+    event(f"region: {edge(draw, sc, out, region)}")
+    try:  # what validation refuses is no draw (a magnitude whose energy or total is not a double)
+        sc.resolve(out)
+    except PbmError:
+        assume(False)
     return out
 
 
@@ -195,11 +245,12 @@ def pass_step(sc: catalog.Scenario, p: dict) -> tuple[float | None, float | None
     dt = sc.time.dt
     if sc.hard_case and "dt_range" in sc.hard_case:
         dt = min(dt, float(sc.hard_case["dt_range"][0]))
-    for _ in range(60):
+    for _ in range(60):  # the rate bound shrinks with the run: to its fixed point
         T = min(sc.time.duration, STEPS_OF.get(sc.model, STEPS) * dt)
-        if dt * rate(sc, p, T) <= RATE_DT:
+        r = rate(sc, p, T)
+        if dt * r <= RATE_DT:
             return dt, T
-        dt /= 2
+        dt = min(dt / 2, RATE_DT / r)
     raise AssertionError(f"{sc.name}: no step within the tolerances' domain for {p}")
 
 
@@ -282,16 +333,17 @@ def test_the_tolerances_once_found_wrong_hold(model):
 RTOL, ATOL = 1e-10, 1e-12
 
 
-def solver_tolerance(y: np.ndarray, lipschitz: float, T: float, steps: int) -> float:
+def solver_tolerance(y: np.ndarray, growth: float, T: float, steps: int) -> float:
     """How far an error-controlled solution at (RTOL, ATOL) may be from the exact one.
 
     Each accepted step keeps its local error estimate within ATOL + RTOL·|y|; the global error is the sum
-    of the local errors, each carried to the end by the flow, which amplifies by at most e^(L·T) (L bounds
-    ‖∂f/∂y‖).  Over n accepted steps, with the error estimate itself off by up to a factor of ten:
-    tol = 10·n·(ATOL + RTOL·max|y|)·e^(L·T).  The truths are tighter (exact, or DOP853 at rtol 1e-12), so
+    of the local errors, each carried to the end by the flow, which amplifies by at most e^(μ·T), μ the
+    logarithmic norm of ∂f/∂y (the largest eigenvalue of its symmetric part: a drag contracts, it does not
+    amplify).  Over n accepted steps, with the error estimate itself off by up to a factor of ten:
+    tol = 10·n·(ATOL + RTOL·max|y|)·e^(μ·T).  The truths are tighter (exact, or an ODE at rtol 1e-12), so
     this bounds their difference as well.
     """
-    return 10 * max(steps, 1) * (ATOL + RTOL * float(np.abs(y).max())) * math.exp(lipschitz * T)
+    return 10 * max(steps, 1) * (ATOL + RTOL * float(np.abs(y).max())) * math.exp(growth * T)
 
 
 def _rhs2d(p: dict, on: set[str]):
@@ -311,16 +363,38 @@ def _rhs2d(p: dict, on: set[str]):
     return f, math.hypot(fx, fy)
 
 
-def _piecewise(f_at, y0, times: np.ndarray, cuts: list[float], method: str) -> tuple[np.ndarray, int]:
+def _jac2d(p: dict, on: set[str]):
+    """∂f/∂y of :func:`_rhs2d`, written here (for the implicit solvers on stiff drag)."""
+    fx = sum(t["force"][0] for t in p["thrusters"] if t["name"] in on)
+    fy = sum(t["force"][1] for t in p["thrusters"] if t["name"] in on)
+    m, I, k = p["mass"], p["inertia"], p["kd"]
+
+    def jac(_t, s):
+        c, si = math.cos(s[2]), math.sin(s[2])
+        J = np.zeros((6, 6))
+        J[0, 3] = J[1, 4] = J[2, 5] = 1.0
+        J[3, 2], J[4, 2] = (-si * fx - c * fy) / m, (c * fx - si * fy) / m
+        J[3, 3] = J[4, 4] = -k / m
+        J[5, 5] = -k / I
+        return J
+
+    return jac
+
+
+def _piecewise(f_at, y0, times: np.ndarray, cuts: list[float], method: str, jac_at=None) -> tuple[np.ndarray, int]:
     """y at ``times`` by solve_ivp from one breakpoint to the next (the switches and the times themselves,
-    so every value compared is a step's endpoint, not an interpolant); returns (y, accepted steps)."""
+    so every value compared is a step's endpoint, not an interpolant), each piece in its own time from 0;
+    returns (y, accepted steps)."""
     edges = sorted({0.0, *cuts, *times.tolist()})
     y, steps, at = np.asarray(y0, dtype=float), 0, {0.0: np.asarray(y0, dtype=float)}
     for a, b in itertools.pairwise(edges):
         if b - a <= 1e-9 * edges[-1]:  # a sliver between two breakpoints: one Euler step, error (b − a)²·|f'|
             y = y + (b - a) * np.asarray(f_at(a)(a, y))
         else:
-            sol = solve_ivp(f_at(a), (a, b), y, method=method, rtol=RTOL, atol=ATOL)
+            f = f_at(a)
+            kw = {"jac": (lambda tau, z, j=jac_at(a), a=a: j(a + tau, z))} if jac_at and method != "LSODA" else {}
+            sol = solve_ivp(lambda tau, z, f=f, a=a: f(a + tau, z), (0.0, b - a), y, method=method, rtol=RTOL,
+                            atol=ATOL, **kw)
             assert sol.success, sol.message
             y, steps = sol.y[:, -1], steps + len(sol.t) - 1
         at[b] = y
@@ -334,28 +408,31 @@ def compared(req: Request) -> np.ndarray:
 
 
 def independent_2d(req: Request, method: str) -> tuple[np.ndarray, float]:
-    """(x, y, Ω, vx, vy, ω) at the compared samples by solve_ivp, and its tolerance
-    (:func:`solver_tolerance`, L = 1 + kd/m + kd/I + Σ|f|/m: ẋ = v, the drags, and ∂(R(Ω)F/m)/∂Ω)."""
+    """(x, y, Ω, vx, vy, ω) at the compared samples by solve_ivp, and its tolerance (:func:`solver_tolerance`).
+
+    μ ≤ ½ + Σ|f|/m by Gershgorin on the symmetric part of ∂f/∂y: the rows of x, y, Ω hold ½ (ẋ = v, Ω̇ = ω)
+    and ½|∂(R(Ω)F/m)/∂Ω| ≤ |F|/(√2·m) on a zero diagonal; the velocities' diagonals are −k/m, −k/I ≤ 0."""
     p, t = req.params, req.sample_times()[compared(req)]
     T = float(t[-1])
     cuts = [c for seg in p["schedule"] for c in (seg["start"], seg["end"]) if 0 < c < T]
 
-    def f_at(a):
-        on = {n for seg in p["schedule"] if seg["start"] <= a < seg["end"] for n in seg["thrusters"]}
-        return _rhs2d(p, on)[0]
+    def on_at(a):
+        return {n for seg in p["schedule"] if seg["start"] <= a < seg["end"] for n in seg["thrusters"]}
 
-    y, steps = _piecewise(f_at, [*p["x0"], p["angle0"], *p["v0"], p["omega0"]], t, cuts, method)
+    y, steps = _piecewise(lambda a: _rhs2d(p, on_at(a))[0], [*p["x0"], p["angle0"], *p["v0"], p["omega0"]], t, cuts,
+                          method, lambda a: _jac2d(p, on_at(a)))
     push = sum(math.hypot(*th["force"]) for th in p["thrusters"])
-    L = 1 + p["kd"] / p["mass"] + p["kd"] / p["inertia"] + push / p["mass"]
-    return y, solver_tolerance(y, L, T, steps)
+    return y, solver_tolerance(y, 0.5 + push / p["mass"], T, steps)
 
 
 def independent_3d(req: Request, method: str) -> tuple[np.ndarray, float]:
     """ω at the compared samples from Iω̇ = −ω × Iω by solve_ivp, and its tolerance (L = 2√3·|ω|max:
     each ∂ω̇ᵢ/∂ωⱼ is a difference of moments over a moment, at most 1 for a real body, times a component
-    of ω, and |ω| ≤ |ω₀|·√(I_max/I_min) by the energy)."""
+    of ω, and |ω| ≤ |ω₀|·√(I_max/I_min) by the energy).  Solved for u(τ) = ω(τ/s)/s, s = |ω₀| (Euler's
+    equations are homogeneous): numbers of order one whatever the spin's magnitude, as RTOL and ATOL assume."""
     I = np.asarray(req.params["inertia_diagonal"], dtype=float)
     w0 = np.asarray(req.params["omega0"], dtype=float)
+    s = float(np.linalg.norm(w0))
     t = req.sample_times()[compared(req)]
 
     def f(_t, w):
@@ -363,9 +440,9 @@ def independent_3d(req: Request, method: str) -> tuple[np.ndarray, float]:
         return [(Iw[1] * w[2] - Iw[2] * w[1]) / I[0], (Iw[2] * w[0] - Iw[0] * w[2]) / I[1],
                 (Iw[0] * w[1] - Iw[1] * w[0]) / I[2]]
 
-    y, steps = _piecewise(lambda a: f, w0, t, [], method)
-    wmax = float(np.linalg.norm(w0) * math.sqrt(I.max() / I.min()))
-    return y, solver_tolerance(y, 2 * math.sqrt(3) * wmax, float(t[-1]), steps)
+    u, steps = _piecewise(lambda a: f, w0 / s, s * t, [], method)
+    umax = math.sqrt(I.max() / I.min())
+    return s * u, s * solver_tolerance(u, 2 * math.sqrt(3) * umax, s * float(t[-1]), steps)
 
 
 RIGID = sorted(n for n, s in SCENARIOS.items() if s.model in ("rigid_body_2d", "rigid_body_3d"))
@@ -390,4 +467,36 @@ def test_rigid_body_truths_against_an_independent_integration(name, data, method
         want, tol = independent_3d(req, method)
     err = float(np.abs(got[compared(req)] - want).max())
     event(f"error/tolerance {'< 1e-3' if err < 1e-3 * tol else '≥ 1e-3'}")
+    assert err <= tol, (err, tol, ov, truth.notes)
+    if sc.model == "rigid_body_3d" and elliptic_why_not(req.params["inertia_diagonal"], req.params["omega0"]) is None:
+        # over the scenario's own horizon, where a spin near the middle axis flips: against mpmath (50 digits
+        # beyond the cancellation of H² − 2T·I_mid), within the double evaluation's own bound
+        full = sc.request(overrides=ov)
+        t = full.sample_times()[compared(full)]
+        sol = motion(full)
+        err = float(np.abs(sol.omega(t) - mp_elliptic(full.params["inertia_diagonal"], ov["omega0"], t)).max())
+        assert err <= evaluation_bound(sol, t), (err, evaluation_bound(sol, t), ov)
+
+
+#: the stiff draws over a long run: fewer (each is a stiff truth and an implicit integration of 1 s)
+STIFF_SETTINGS = {**SETTINGS, "max_examples": 3}
+RIGID_2D = sorted(n for n, s in SCENARIOS.items() if s.model == "rigid_body_2d")
+
+
+@pytest.mark.parametrize("name", RIGID_2D)
+@settings(**STIFF_SETTINGS)
+@given(data=st.data())
+def test_stiff_drag_truths_over_a_long_run_against_an_implicit_integration(name, data):
+    """k/m or k/I from 1e3 to 1e6 s⁻¹ over min(T, 1 s) — 1e3 to 1e6 time constants, where the truth switches to
+    LSODA and its error equations take their tolerances from their own size — against Radau written here (with
+    its Jacobian), to :func:`solver_tolerance` with the drag's logarithmic norm (contracting, not e^(k·T))."""
+    sc = SCENARIOS[name]
+    ov = data.draw(overrides(sc, region="stiff"), label="overrides")
+    req = sc.request(overrides=ov, duration=min(sc.time.duration, 1.0))
+    truth = sc.spec.truth(sc.truth, req)
+    assert all(math.isfinite(x.bound) for x in truth.tolerances.values())
+    got = np.column_stack([truth.series["position"][:, :2], truth.series["angle"],
+                           truth.series["velocity"][:, :2], truth.series["angular_velocity"]])
+    want, tol = independent_2d(req, "Radau")
+    err = float(np.abs(got[compared(req)] - want).max())
     assert err <= tol, (err, tol, ov, truth.notes)
