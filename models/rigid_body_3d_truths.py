@@ -116,6 +116,7 @@ class OdeMotion:
         if not sol.success:
             raise ValueError(f"the torque-free ODE failed: {sol.message}")
         self._sol = sol.sol
+        self.omega0 = w0
         self.energy = 0.5 * float(np.sum(I * w0**2))
         self.momentum = float(np.linalg.norm(I * w0))
         mid = int(np.argsort(I)[1])
@@ -279,37 +280,43 @@ def leading_error(req: Request, sol, t: np.ndarray, general: bool) -> np.ndarray
     ω(t) repeats every P = 4K/|λ|, and with it the variational equation e' = J(ω)e − ½J(ω)ω̇: so
     e₁(nP + s) = Φ(s)·e₁(nP) + e₁(s) (Φ its fundamental matrix from 0) and e₁((n + 1)P) = M·e₁(nP) + e₁(P),
     M = Φ(P), summed by powers of the affine map [[M, e₁(P)], [0, 1]]: one period is integrated, whatever the
-    run's length (its cost is bounded), the rest is linear algebra."""
+    run's length (its cost is bounded), the rest is linear algebra.
+
+    Solved in the units of the spin, as the ODE truth is (:class:`OdeMotion`): with S = |ω₀|max, u(τ) =
+    ω(τ/S)/S solves the same equations from ω₀/S and ẽ(τ) = e₁(τ/S)/S² the same variational equation, so
+    the solver sees numbers of order one whatever the spin (a spin of 1e42 rad/s, a period of 1e-42 s, took
+    DOP853 1.5e5 steps in seconds)."""
     p = req.params
     I = np.asarray(p["inertia_diagonal"], dtype=float)
+    S = _scales(sol, I)[0]
+    unit = lambda tau: sol.omega_at(tau / S) / S  # noqa: E731 - u(τ)
+    f, jac = euler_rhs(I), euler_jacobian(I)
     period = 4 * sol.K / abs(sol.lam) if not general and math.isfinite(sol.K) else math.inf
     if period >= float(t[-1]):
-        return theory.leading_error(euler_rhs(I), np.asarray(p["omega0"], dtype=float), t, n_pos=0,
-                                    velocity_only=True, cache_key=("torque_free", general, params_key(p)),
-                                    motion=sol.omega_at, jac=euler_jacobian(I))
+        return S * S * theory.leading_error(f, np.asarray(p["omega0"], dtype=float) / S, S * t, n_pos=0,
+                                            velocity_only=True, cache_key=("torque_free", general, params_key(p)),
+                                            motion=unit, jac=jac)
     key = params_key(p)
     if key not in _E1_PERIOD:
-        f, jac = euler_rhs(I), euler_jacobian(I)
+        def rhs(tau, z):
+            w = unit(tau)
+            J = jac(tau, w)
+            return np.concatenate([(J @ z[:9].reshape(3, 3)).ravel(), J @ z[9:] - 0.5 * J @ f(tau, w)])
 
-        def rhs(s, z):
-            w = sol.omega_at(s)
-            J = jac(s, w)
-            return np.concatenate([(J @ z[:9].reshape(3, 3)).ravel(), J @ z[9:] - 0.5 * J @ f(s, w)])
-
-        dense, end = theory.solve_piece(rhs, 0.0, period, np.concatenate([np.eye(3).ravel(), np.zeros(3)]),
+        dense, end = theory.solve_piece(rhs, 0.0, S * period, np.concatenate([np.eye(3).ravel(), np.zeros(3)]),
                                         "DOP853", rtol=1e-10, atol=1e-12, what="the variational equation for e₁")
         affine = np.eye(4)
         affine[:3, :3], affine[:3, 3] = end[:9].reshape(3, 3), end[9:]
-        _E1_PERIOD[key] = (period, dense, affine)
-    period, dense, affine = _E1_PERIOD[key]
+        _E1_PERIOD[key] = (dense, affine)
+    dense, affine = _E1_PERIOD[key]
     n, s = _periods(sol, t)
-    z = dense(s).T  # (k, 12): Φ(s) and e₁(s)
+    z = dense(S * s).T  # (k, 12): Φ(s) and ẽ(S·s)
     out = np.empty((len(t), 3))
     for k in np.unique(n):
         rows = n == k
         e_np = np.linalg.matrix_power(affine, int(k))[:3, 3]
         out[rows] = np.einsum("kij,j->ki", z[rows, :9].reshape(-1, 3, 3), e_np) + z[rows, 9:]
-    return out
+    return S * S * out
 
 
 #: the truth's seconds per radian of ω's motion, |ω|max·t, that its ODEs resolve (1.2 to 2.9 ms measured on a
