@@ -122,11 +122,12 @@ def _solve_dense(f: Rhs, y0: NDArray[np.float64], t_end: float, n_pos: int, brea
     # e₁ only sets a tolerance: 1e-9 relative is ample
     return solve_pieces([(a, b, rhs, block_jac) for a, b in zip(edges[:-1], edges[1:])], z, method, rtol=1e-9,
                         atol=1e-12, scaled=(slice(len(z) - n, None),) if method not in EXPLICIT else (),
-                        what="the variational equation for e₁")
+                        what="the variational equation for e₁", sliver=1e-12 * t_end)
 
 
 def solve_pieces(pieces: list[tuple[float, float, Rhs, Callable | None]], z0: NDArray[np.float64], method: str,
-                 rtol: float, atol: float, scaled: tuple[slice, ...] = (), what: str = "the ODE") -> list:
+                 rtol: float, atol: float, scaled: tuple[slice, ...] = (), what: str = "the ODE",
+                 sliver: float = 0.0) -> list:
     """:func:`solve_piece` over consecutive pieces (a, b, fun, jac), each starting from the last one's end:
     [(a, b, dense)].
 
@@ -142,7 +143,7 @@ def solve_pieces(pieces: list[tuple[float, float, Rhs, Callable | None]], z0: ND
             tol[block] = max(atol, x)
         z, out, peaks = np.asarray(z0, dtype=float), [], [0.0] * len(scaled)
         for a, b, fun, jac in pieces:
-            sol, z = solve_piece(fun, a, b, z, method, rtol=rtol, atol=tol, jac=jac, what=what)
+            sol, z = solve_piece(fun, a, b, z, method, rtol=rtol, atol=tol, jac=jac, what=what, sliver=sliver)
             out.append((a, b, sol))
             at_steps = sol(sol.ts)  # its steps resolve every layer
             peaks = [max(p, float(np.abs(at_steps[block]).max())) for p, block in zip(peaks, scaled)]
@@ -156,15 +157,21 @@ def solve_pieces(pieces: list[tuple[float, float, Rhs, Callable | None]], z0: ND
 
 
 def solve_piece(fun: Rhs, a: float, b: float, y0: NDArray[np.float64], method: str = "DOP853", rtol: float = 1e-9,
-                atol: float | NDArray[np.float64] = 1e-12, jac: Callable | None = None, what: str = "the ODE"
-                ) -> tuple[Piece, NDArray[np.float64]]:
+                atol: float | NDArray[np.float64] = 1e-12, jac: Callable | None = None, what: str = "the ODE",
+                sliver: float = 0.0) -> tuple[Piece, NDArray[np.float64]]:
     """solve_ivp of y' = fun(t, y) over one smooth piece [a, b]: (the dense solution as a function of t, y(b)).
 
     Solved in the piece's own time τ = t − a: a stiff solver's first steps after a late start a can be
     shorter than the spacing of the floats at a, so that its times repeat (LSODA's then do) and its dense
     output is refused ("ts must be strictly increasing").  A stage at b is evaluated just before b: b's own
-    right-hand side is the next piece's (a thruster switched at b), which would straddle the last step.
+    right-hand side is the next piece's (a thruster switched at b), which would straddle the last step.  A
+    piece no longer than ``sliver`` (two switches 1e-293 s apart) is one Euler step, its error (b − a)²·|f'|/2:
+    LSODA asked to cross it crashes.
     """
+    y0 = np.asarray(y0, dtype=float)
+    if b - a <= sliver:
+        y1 = y0 + (b - a) * np.asarray(fun(a, y0), dtype=float)
+        return Piece(a, _Constant(y0, b - a)), y1
     b_in = float(np.nextafter(b, a))
 
     def at(tau: float) -> float:
@@ -176,6 +183,16 @@ def solve_piece(fun: Rhs, a: float, b: float, y0: NDArray[np.float64], method: s
     if not sol.success:
         raise ValueError(f"{what} failed on [{a:g}, {b:g}] s ({method}): {sol.message}")
     return Piece(a, sol.sol), sol.y[:, -1]
+
+
+class _Constant:
+    """The dense output of a sliver: its start state throughout (OdeSolution's interface: a call, ``ts``)."""
+
+    def __init__(self, y: NDArray[np.float64], span: float) -> None:
+        self._y, self.ts = y, np.array([0.0, span])
+
+    def __call__(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.repeat(self._y[:, None], np.size(tau), axis=1)
 
 
 class Piece:

@@ -382,7 +382,7 @@ def _carried(params: dict, b: float, y_b: np.ndarray, delta: np.ndarray, times: 
     out = np.empty((len(times), 6))
     for a, e in itertools.pairwise(cuts):
         sol, z_end = theory.solve_piece(rhs, a, e, z, ode_method(params, float(times[-1])), rtol=1e-9, atol=1e-12,
-                                        what="the late switch's error")
+                                        what="the late switch's error", sliver=1e-12 * float(times[-1]))
         inside = (times >= a) & (times <= e)
         if inside.any():
             out[inside] = sol(times[inside]).T[:, 6:]
@@ -474,7 +474,8 @@ def rigid2d_ode(params: dict, t: np.ndarray, rtol: float = 1e-12) -> np.ndarray:
         method = ode_method(params, float(t[-1]))
         for a, b, on in segments(params, float(t[-1])):
             sol, y = theory.solve_piece(rigid2d_rhs(params, on), a, b, y, method, rtol=rtol, atol=rtol * 1e-2,
-                                        jac=rigid2d_jac(params, on), what="the rigid body ODE")
+                                        jac=rigid2d_jac(params, on), what="the rigid body ODE",
+                                        sliver=1e-12 * float(t[-1]))
             pieces.append((a, b, sol))
         cached = _ODE_CACHE[key] = (float(t[-1]), pieces)
     out = np.empty((len(t), 6))

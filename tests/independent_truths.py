@@ -19,8 +19,8 @@ def mp_elliptic(inertia, omega0, times, digits: int = 40) -> np.ndarray:
     (its exact excesses, Landen steps, Carlson phase, scipy's AGM).  ``digits`` beyond those H² − 2T·I_mid
     cancels (1 − m must survive in m itself)."""
     w = np.abs(np.asarray(omega0, dtype=float))
-    small = w[w > 0].min() / w.max()
-    with mpmath.workdps(digits + int(-2 * math.log10(small))):
+    decades = math.log10(w.max()) - math.log10(w[w > 0].min())  # (their ratio can underflow)
+    with mpmath.workdps(digits + int(2 * decades)):
         I = [mpmath.mpf(float(x)) for x in inertia]
         w = [mpmath.mpf(float(x)) for x in omega0]
         two_t = sum(I[i] * w[i] ** 2 for i in range(3))
