@@ -51,7 +51,7 @@ def list_cmd(as_json: bool, matrix: bool) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    con = Console(width=None if sys.stdout.isatty() else 120)
+    con = Console(width=None if sys.stdout.isatty() else LIST_WIDTH)
     table = Table(title="scenarios", show_lines=False)
     table.add_column("scenario", style="bold", no_wrap=True)
     table.add_column("§", no_wrap=True)
@@ -59,16 +59,33 @@ def list_cmd(as_json: bool, matrix: bool) -> None:
     for s in scenarios.values():
         table.add_row(s.name, s.lecture.split()[0], s.checks)
     con.print(table)
-    if not cells:
-        return
-    engines = list(next(iter(cells.values())))
-    matrix = Table(title="scenario × engine (✓ runs, · cannot: `pbm list --json` says why)")
+    if cells:
+        con.print(support_table(scenarios.values(), cells))
+
+
+#: the width `pbm list` prints at when stdout is not a terminal (a terminal's own width otherwise)
+LIST_WIDTH = 100
+
+
+def support_table(scenarios: Any, cells: dict[str, dict[str, str | None]]) -> Any:
+    """The scenario × engine matrix, one column per engine: one mark per variant, in the order the
+    caption names them, so 13 variants fit 100 columns without cutting a name."""
+    from rich.table import Table
+
+    from .matrix import by_family, variant_name
+
+    groups = by_family(next(iter(cells.values())))
+    order = "; ".join(f"{fam}: {' · '.join(variant_name(v) for v in labels)}"
+                      for fam, labels in groups.items() if len(labels) > 1)
+    matrix = Table(title="scenario × engine (✓ runs, · cannot: `pbm list --json` says why)",
+                   caption=f"one mark per variant, in this order — {order}" if order else None)
     matrix.add_column("scenario", style="bold", no_wrap=True)
-    for e in engines:
-        matrix.add_column(e.replace(":", "\n"), justify="center")
-    for s in scenarios.values():
-        matrix.add_row(s.name, *["✓" if cells[s.name][e] is None else "·" for e in engines])
-    con.print(matrix)
+    for fam in groups:
+        matrix.add_column(fam, justify="center", no_wrap=True)
+    for s in scenarios:
+        matrix.add_row(s.name, *["".join("✓" if cells[s.name][v] is None else "·" for v in labels)
+                                 for labels in groups.values()])
+    return matrix
 
 
 def _format(x: Any) -> str:

@@ -42,3 +42,28 @@ def support_matrix(scenarios: Iterable[Scenario], engines: list[str] | None = No
             row[label] = impl if isinstance(impl, str) else impl.supports(sc.model, sc.name)
         cells[sc.name] = row
     return cells
+
+
+def family(label: str) -> str:
+    """The engine a label belongs to: ``drake:rk3`` → ``drake`` (a label without a variant is its own)."""
+    return label.partition(":")[0]
+
+
+def by_family(labels: Iterable[str]) -> dict[str, list[str]]:
+    """Labels grouped by engine, in the order given (an engine's plain label, its default, first there)."""
+    out: dict[str, list[str]] = {}
+    for label in labels:
+        out.setdefault(family(label), []).append(label)
+    return out
+
+
+def variant_name(label: str) -> str:
+    """What a label's variant is called: its text after the colon, else the engine's ``DEFAULT_VARIANT``
+    (``drake`` → ``discrete``), else ``default``."""
+    base, _, variant = label.partition(":")
+    if variant:
+        return variant
+    try:
+        return str(getattr(registry.available()[base].load(), "DEFAULT_VARIANT", None) or "default")
+    except Exception:  # noqa: BLE001 - an engine that fails to import still has a name
+        return "default"

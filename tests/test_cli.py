@@ -56,6 +56,27 @@ def test_list_shows_every_scenario(capsys):
     assert names == set(catalog.catalog())
 
 
+def test_list_fits_100_columns_and_names_every_engine_and_variant(capsys):
+    """Piped (no terminal), `pbm list` prints at 100 columns; every engine's name is whole in the matrix
+    header (rich would cut a column it cannot fit to "dra…"), and its caption names every variant in the
+    order of the marks, each cell holding one mark per variant."""
+    from pbm.matrix import by_family, engine_labels, variant_name
+
+    code, out, _ = run_cli(capsys, "list")
+    assert code == 0
+    lines = out.splitlines()
+    assert max(len(line) for line in lines) <= 100
+    groups = by_family(engine_labels())
+    header = next(line for line in lines if "scenario" in line and "reference" in line)
+    assert [w for w in header.replace("┃", " ").split() if w != "scenario"] == list(groups)  # none cut
+    caption = " ".join(out[out.index("one mark per variant"):].split())
+    for fam, labels in groups.items():
+        if len(labels) > 1:
+            assert f"{fam}: {' · '.join(variant_name(v) for v in labels)}" in caption
+    row = next(line for line in lines[lines.index(header):] if line.startswith("│ free_fall "))
+    assert [len(c.strip()) for c in row.strip("│").split("│")[1:]] == [len(v) for v in groups.values()]
+
+
 @pytest.mark.parametrize("args, message", [
     (["run", "no_such_scenario"], "unknown scenario 'no_such_scenario'"),
     (["run", "free_fall", "--engine", "warp"], "unknown engine 'warp'"),
