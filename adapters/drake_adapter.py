@@ -72,6 +72,7 @@ Timing: only the ``AdvanceTo`` calls and the state read-out at the samples are t
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import logging
 import math
@@ -147,6 +148,7 @@ NO_SUCH_SHAPE: dict[str, str] = {
 }
 
 
+@functools.cache
 def drake_version() -> str:
     try:
         return f"drake {metadata.version('drake')}"
@@ -177,12 +179,14 @@ def drake_warnings() -> Iterator[list[str]]:
 
 # -- Hunt–Crossley restitution --------------------------------------------------------------------
 
+@functools.lru_cache(maxsize=4096)
 def hunt_crossley_restitution(dissipation: float, speed: float, omega: float, g: float) -> float:
     """Restitution of Drake's point contact f = m ω² x (1 + d ẋ), f ≥ 0, with gravity g pressing the ball in,
     for an impact at ``speed`` (m/s): the exit speed at x = 0 over the entry speed (solved with scipy's
     DOP853 at rtol 1e-12; the force stays ≥ 0 while 1 + d ẋ ≥ 0, and the ball leaves where x returns to 0
     or, if earlier, where the force vanishes and it flies off — from below the ground, and then climbs
-    back to x = 0 under gravity alone)."""
+    back to x = 0 under gravity alone).  Kept per process: a pure function of its arguments, and the ladder
+    asks for the same ones at every repeat of a point (a solve costs ≈ 20 ms, a brentq for d ≈ 15 solves)."""
     from scipy.integrate import solve_ivp
 
     def rhs(_t, y):
@@ -202,6 +206,7 @@ def hunt_crossley_restitution(dissipation: float, speed: float, omega: float, g:
     return float(-sol.y_events[0][0][1] / speed)
 
 
+@functools.lru_cache(maxsize=1024)
 def hunt_crossley_dissipation_for(e: float, speed: float, omega: float, g: float) -> float:
     """The Hunt–Crossley dissipation d (s/m) whose bounce at ``speed`` has restitution e (0 < e ≤ 1)."""
     from scipy.optimize import brentq

@@ -40,7 +40,8 @@ Cost at the target error
 
 ``default``
     The full record at the scenario's dt and the engine's default accuracy (its class's
-    ``DEFAULT_ACCURACY``, else 1e-6), with a downsampled trajectory, like :func:`run_ladder`'s.
+    ``DEFAULT_ACCURACY``, else 1e-6), with a downsampled trajectory, like :func:`run_ladder`'s; where that
+    accuracy is one of the targets, it is the same run as that point (run once, with the trajectory).
 """
 
 from __future__ import annotations
@@ -53,14 +54,14 @@ from pbm import scenario as catalog
 
 from .cost import cost_at_error
 from .criteria import num
-from .ladder import point_summary, primary_metric
+from .ladder import job_seconds, point_summary, primary_metric
 from .order import fit_order
 from .worker import runner_for
 
 #: targets of the full report, loosest first
 DEFAULT_TARGETS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 #: targets of ``--quick``
-QUICK_TARGETS = (1e-3, 1e-5, 1e-7)
+QUICK_TARGETS = (1e-3, 1e-6, 1e-9)
 #: error drop per halving of the target that still counts as falling: slope ¼ (module docstring)
 MIN_DROP = 2.0 ** 0.25
 #: the accuracy used for an engine that declares no DEFAULT_ACCURACY
@@ -128,14 +129,15 @@ def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGE
     out: dict[str, Any] = {"scenario": sc.name, "model": sc.model, "engine": label, "kind": "accuracy",
                            "metric": None, "unit": None, "target": None, "dt": step, "points": [], "fit": None,
                            "accuracy_fit": None, "cost_at_target": None, "default": None}
+    shared: dict[str, Any] = {}  # the ladder's run at the default accuracy, if it made one
     if prim is not None and sc.time is not None:
         metric, unit, target = prim
         out.update(metric=metric, unit=unit, target=target)
         out["points"] = _points(runner, common, sorted((float(a) for a in targets), reverse=True), metric,
-                                timeout_s, point_budget_s)
+                                timeout_s, point_budget_s, default_accuracy(engine) if default else None, shared)
     if default:
-        rec = runner.run({**common, "accuracy": default_accuracy(engine), "trajectory": "plot",
-                          "warmup": not out["points"]}, timeout_s)
+        rec = shared.get("record") or runner.run({**common, "accuracy": default_accuracy(engine),
+                                                  "trajectory": "plot", "warmup": not out["points"]}, timeout_s)
         rec.setdefault("engine", label)
         out["default"] = rec
     if prim is None or sc.time is None:
@@ -151,8 +153,11 @@ def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGE
 
 
 def _points(runner: Any, common: dict[str, Any], targets: list[float], metric: str, timeout_s: float,
-            point_budget_s: float) -> list[dict[str, Any]]:
-    """Every target as a point: measured, failed, or skipped (for cost, or after a timeout)."""
+            point_budget_s: float, default: float | None = None,
+            shared: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """Every target as a point: measured, failed, or skipped (for cost, or after a timeout).  The point at
+    the ``default`` accuracy is the default run itself (the same job with a plotted trajectory), kept in
+    ``shared["record"]`` so it is not run twice."""
     points: list[dict[str, Any]] = []
     gave_up: str | None = None
     first = True
@@ -163,14 +168,19 @@ def _points(runner: Any, common: dict[str, Any], targets: list[float], metric: s
             predicted = per_run * math.sqrt(prev / a)
             if predicted > point_budget_s:
                 skip = (f"skipped for cost: one run predicted at {predicted:.2g} s (the previous target's run ×"
-                        f" (a_prev/a)^(1/2)) > point_budget_s = {point_budget_s:g} s")
+                        f" √(previous target / this one)), more than the {point_budget_s:g} s this run allows a"
+                        " point")
         if skip:
             points.append({"accuracy": a, "dt": common["dt"], "steps": None, "status": "skipped", "reason": skip,
                            "error": math.nan, "cost": math.nan})
             continue
-        rec = runner.run({**common, "accuracy": a, "warmup": first}, timeout_s)
+        is_default = default is not None and math.isclose(a, default, rel_tol=1e-12)
+        rec = runner.run({**common, "accuracy": a, "warmup": first, **({"trajectory": "plot"} if is_default else {})},
+                         timeout_s)
+        if is_default and shared is not None:
+            shared["record"] = rec
         runs = len(rec.get("timing_runs") or [0]) + (1 if first else 0)
-        measured = num((rec.get("phases") or {}).get("engine_s")) / runs
+        measured = job_seconds(rec.get("phases") or {}) / runs
         if math.isfinite(measured) and rec.get("status") == "ok":
             per_run, prev = measured, a
         first = False

@@ -2,7 +2,8 @@
 the observed order of convergence, the floating-point floor and the cost at a chosen error.
 
 Ladder
-    dtₖ = dt_max / 2ᵏ for k = 0, 1, … while dtₖ ≥ dt_min (default 1/30 s down to ≈ 1.6e-5 s, 12 points).
+    dtₖ = dt_max / 2ᵏ for k = 0, 1, … while dtₖ ≥ dt_min (default 1/30 s down to ≈ 1.6e-5 s, 12 points;
+    ``--quick``: dt_max / 4ᵏ down to 1e-4 s, 5 points, ``ratio`` = 4).
     A point needing more than ``max_steps`` steps is *skipped for cost* and kept as such (never dropped);
     a point that fails (non-finite, crash, timeout) is kept as a failure at its dt, and the rest of the
     ladder is still attempted (after a timeout the finer, costlier points are marked not attempted).
@@ -15,7 +16,8 @@ Cost
     Wall seconds per simulated second, ``timing.wall_s / duration`` (adapters time only the stepping,
     so the error bookkeeping is outside the timed region): the minimum over ``repeats`` runs, after a
     warm-up run at the ladder's first (cheapest) point.  Repeats stop early once the runs of a point have
-    taken ``repeat_budget_s``: long runs are timed fewer times, and the point records how many.
+    taken ``repeat_budget_s``, setup included: long runs, and runs whose scene takes long to build, are timed
+    fewer times, and the point records how many.
 
 Order
     :func:`comparisons.order.fit_order`: least squares of log e against log dt over the asymptotic points, with the range
@@ -70,27 +72,30 @@ class LadderConfig:
 
     dt_max: float = 1 / 30  # s
     dt_min: float = 1e-5  # s
+    ratio: int = 2  # dtₖ₊₁ = dtₖ / ratio
     max_steps: int = 200_000  # points needing more steps are skipped for cost
     repeats: int = 5  # timed runs per point (minimum taken)
-    repeat_budget_s: float = 0.5  # stop repeating a point once its runs took this long, s
-    point_budget_s: float = 8.0  # skip a point whose predicted run (2× the previous one's) is longer, s
+    repeat_budget_s: float = 0.5  # stop repeating a point once its runs (setup included) took this long, s
+    point_budget_s: float = 8.0  # skip a point whose predicted run (ratio × the previous one's) is longer, s
     default_budget_s: float | None = None  # skip the run at the scenario's dt if predicted longer (quick)
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process
 
     @classmethod
     def quick(cls) -> LadderConfig:
-        return cls(dt_min=1e-4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_budget_s=1.0,
+        """Every other rung of the full ladder (÷4 per point) down to 1e-4 s, one timed run per point."""
+        return cls(dt_min=1e-4, ratio=4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_budget_s=1.0,
                    default_budget_s=8.0, point_timeout_s=60.0)
 
     def dts(self) -> list[float]:
-        """dt_max, dt_max/2, … down to the last one ≥ dt_min (s)."""
+        """dt_max, dt_max/ratio, … down to the last one ≥ dt_min (s)."""
         if not (self.dt_max > 0 and self.dt_min > 0 and self.dt_min <= self.dt_max):
             raise PbmError(f"the ladder needs 0 < dt_min ≤ dt_max, got dt_min = {self.dt_min:g} s,"
                            f" dt_max = {self.dt_max:g} s")
-        n = int(math.floor(math.log2(self.dt_max / self.dt_min) + 1e-9)) + 1
-        return [self.dt_max / 2**k for k in range(n)]
-
+        if not (isinstance(self.ratio, int) and self.ratio >= 2):
+            raise PbmError(f"the ladder's ratio must be an integer ≥ 2, got {self.ratio!r}")
+        n = int(math.floor(math.log(self.dt_max / self.dt_min, self.ratio) + 1e-9)) + 1
+        return [self.dt_max / self.ratio**k for k in range(n)]
 
 
 def point_summary(rec: dict[str, Any], metric: str | None) -> dict[str, Any]:
@@ -130,8 +135,9 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
         if config.default_budget_s is not None and predicted > config.default_budget_s:
             request = sc.request()
             rec = {"scenario": sc.name, "engine": label, "dt": request.dt, "steps": request.steps,
-                   "status": "skipped", "reason": f"skipped for cost in this run: predicted {predicted:.2g} s"
-                                                  f" > default_budget_s = {config.default_budget_s:g} s (--quick)"}
+                   "status": "skipped", "reason": f"skipped for cost in this run: predicted {predicted:.2g} s,"
+                                                  f" more than the {config.default_budget_s:g} s it allows one run"
+                                                  " (--quick)"}
         else:
             rec = runner.run({**common, "dt": None, "trajectory": "plot", "warmup": not out["points"],
                               "limits": SINGLE_RUN_LIMITS, "oversized": "skip"}, config.point_timeout_s)
@@ -145,6 +151,13 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
     return out
 
 
+def job_seconds(phases: dict[str, Any]) -> float:
+    """The seconds a job's runs cost: its CPU seconds where measured (steady on a busy machine, where wall
+    time swells with the other users' load), else the wall seconds of its runs."""
+    cpu = num(phases.get("cpu_s"))
+    return cpu if math.isfinite(cpu) else num(phases.get("engine_s"))
+
+
 def _predicted_default_s(sc: Any, points: list[dict[str, Any]]) -> float:
     """Seconds one run at the scenario's own dt should take, scaled by steps from the finest measured
     point's run (setup included, so an overestimate when setup dominates); 0 when nothing was measured."""
@@ -153,7 +166,7 @@ def _predicted_default_s(sc: Any, points: list[dict[str, Any]]) -> float:
         return 0.0
     last = measured[-1]
     runs = max(1, len(last.get("timing_runs") or [0]) + (1 if last is points[0] else 0))
-    per_run = num(last["phases"]["engine_s"]) / runs
+    per_run = job_seconds(last.get("phases") or {}) / runs
     steps = max(1, round(sc.time.duration / sc.time.dt))
     return per_run * max(1.0, steps / max(1, last.get("steps") or 1))
 
@@ -163,7 +176,8 @@ def _ladder_points(sc: Any, runner: Any, common: dict[str, Any], config: LadderC
     """Every dt of the ladder as a point: measured, failed, or skipped (for cost, or after a timeout).
 
     A point is skipped for cost when it needs more than ``max_steps`` steps, or when one run of it is
-    predicted (twice the previous point's run: twice the steps) to take longer than ``point_budget_s``.
+    predicted (``ratio`` × the previous point's run: as many times the steps) to take longer than
+    ``point_budget_s``.
     """
     points: list[dict[str, Any]] = []
     gave_up: str | None = None
@@ -171,18 +185,20 @@ def _ladder_points(sc: Any, runner: Any, common: dict[str, Any], config: LadderC
     per_run = 0.0  # wall s of one run of the previous point (setup included)
     for dt in config.dts():
         steps = max(1, round(sc.time.duration / dt))
-        skip = gave_up or (f"skipped for cost: {steps} steps > max_steps = {config.max_steps}"
+        skip = gave_up or (f"skipped for cost: {steps} steps, more than the {config.max_steps} this run allows"
+                           " a point (--max-steps)"
                            if steps > config.max_steps else None)
-        if skip is None and 2 * per_run > config.point_budget_s:
-            skip = (f"skipped for cost: one run predicted at {2 * per_run:.2g} s (twice the previous point's)"
-                    f" > point_budget_s = {config.point_budget_s:g} s")
+        if skip is None and config.ratio * per_run > config.point_budget_s:
+            skip = (f"skipped for cost: one run predicted at {config.ratio * per_run:.2g} s ({config.ratio}×"
+                    f" the previous point's, as many more steps), more than the {config.point_budget_s:g} s this"
+                    " run allows a point")
         if skip:
             points.append({"dt": dt, "steps": steps, "status": "skipped", "reason": skip,
                            "error": math.nan, "cost": math.nan})
             continue
         rec = runner.run({**common, "dt": dt, "warmup": first}, config.point_timeout_s)
         runs = len(rec.get("timing_runs") or [0]) + (1 if first else 0)
-        per_run = num((rec.get("phases") or {}).get("engine_s")) / runs
+        per_run = job_seconds(rec.get("phases") or {}) / runs
         per_run = per_run if math.isfinite(per_run) else 0.0
         first = False
         points.append(point_summary(rec, metric))

@@ -13,7 +13,8 @@ A job is a plain dict (it crosses process boundaries as JSON):
 ``duration`` — what to run; ``trajectory`` — ``"full"`` (the sampled trajectory in the record),
 ``"plot"`` (≤ 400 samples of it and of the truth's series) or None; ``measure`` — add ``phases``
 (engine_s, truth_s, eval_s), ``timing_runs`` and ``cost`` (s per simulated s, the minimum over
-``repeats`` runs within ``repeat_budget_s``), after a ``warmup`` run if asked; ``assess`` — judge the
+``repeats`` runs, repeated while the runs so far, setup included, took less than ``repeat_budget_s``),
+after a ``warmup`` run if asked; ``assess`` — judge the
 hard case (:mod:`comparisons.stability`); ``survival_only`` — judge it without the truth (bisection
 probes); ``truth_cache`` — a directory shared by workers (:mod:`comparisons.truth_cache`); ``accuracy`` —
 the target accuracy of an error-controlled engine (set as its ``accuracy`` attribute before the run);
@@ -203,8 +204,28 @@ def _sized_request(sc: catalog.Scenario, job: dict[str, Any]) -> Request:
                       limits=limits)
 
 
+def _requested_accuracy(impl: Implementation, job: dict[str, Any]) -> float | None:
+    """The target accuracy a run of an error-controlled variant had (the job's, else the engine's default);
+    None for every other implementation."""
+    from .accuracy_ladder import default_accuracy, is_error_controlled
+
+    if not is_error_controlled(impl):
+        return None
+    return float(job["accuracy"]) if job.get("accuracy") is not None else default_accuracy(impl)
+
+
 def run_job(job: dict[str, Any]) -> dict[str, Any]:
-    """Run one job (the module docstring) and return its JSON-ready record."""
+    """Run one job (the module docstring) and return its JSON-ready record; a measured job's ``phases``
+    also get ``cpu_s``, the CPU seconds of this process over the whole job (wall phases swell on a busy
+    machine, CPU seconds much less)."""
+    c0 = time.process_time()
+    rec = _run_job(job)
+    if isinstance(rec.get("phases"), dict):
+        rec["phases"]["cpu_s"] = time.process_time() - c0
+    return rec
+
+
+def _run_job(job: dict[str, Any]) -> dict[str, Any]:
     sc = catalog.get(job["scenario"]) if isinstance(job["scenario"], str) else job["scenario"]
     impl = implementation(job.get("engine") or "reference")
     if job.get("accuracy") is not None:  # an error-controlled engine's target for this run
@@ -228,12 +249,15 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         rec.update(status="unsupported", reason=why)
         return rec
 
+    whole: list[float] = []  # wall s of each run, setup included (the repeat budget counts these)
+
     def run_once() -> Result:
         t0 = time.perf_counter()
         try:
             return impl.run(request)
         finally:
-            phases["engine_s"] += time.perf_counter() - t0
+            whole.append(time.perf_counter() - t0)
+            phases["engine_s"] += whole[-1]
 
     try:
         predicted = None
@@ -249,6 +273,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
             return rec
         if job.get("warmup"):
             run_once()
+            whole.clear()
         with progress_bar(predicted if job.get("progress") else None, f"{sc.name} on {impl.label}"):
             result = run_once()
     except Unsupported as exc:
@@ -278,6 +303,13 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     mode = job.get("trajectory")
     rec = complete_record(rec, sc, request, result, truth=truth, trajectories=mode == "full")
+    accuracy = _requested_accuracy(impl, job)
+    if accuracy is not None:  # an error-controlled run is judged by the accuracy it was asked for
+        from . import accuracy_contract
+        from .ladder import primary_metric
+
+        prim = primary_metric(sc)
+        rec = accuracy_contract.apply(rec, sc.spec, prim[0] if prim else None, accuracy, request, result, truth)
     if mode == "plot" and result.trajectory:
         rec["trajectory"] = downsample(to_jsonable(result.trajectory))
         series = {"t": request.sample_times().tolist(), **{k: np.asarray(v).tolist() for k, v in truth.series.items()}}
@@ -292,7 +324,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     walls = [float(result.wall_s)]
     if rec["status"] == "ok" and request.duration:
         budget = float(job.get("repeat_budget_s", 1.0))
-        while len(walls) < int(job.get("repeats", 1)) and sum(walls) < budget:
+        while len(walls) < int(job.get("repeats", 1)) and sum(whole) < budget:
             try:
                 walls.append(float(run_once().wall_s))
             except Exception:  # noqa: BLE001 - a failing repeat does not undo the measured run

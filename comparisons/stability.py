@@ -22,7 +22,12 @@ import numpy as np
 
 from pbm.errors import ScenarioError
 
+from .accuracy_ladder import is_error_controlled
 from .criteria import criterion, traj_array
+
+#: why an error-controlled variant gets no bisection for the largest stable dt
+NO_BISECTION = ("no largest stable dt: an error-controlled integrator chooses its own steps (dt only spaces"
+                " the samples and caps the step), so the case is judged at its own dt only")
 
 
 def _finite(rec: dict[str, Any], traj: dict | None) -> dict[str, Any]:
@@ -112,9 +117,11 @@ def run_hard_case(scenario: str, engine: Any, bisect: dict[str, Any] | None, iso
     """Run a hard case at its own dt (or once per value of its ``over`` parameter) and, where it has a ``dt_range``, bisect.
 
     ``bisect``: None (no bisection) or ``{ratio, max_probes, max_steps}``; probes that would take more than
-    ``max_steps`` steps are not run (the range's lower end is raised to duration / max_steps).  Returns ``{scenario, engine, kind,
+    ``max_steps`` steps are not run (the range's lower end is raised to duration / max_steps), and a case
+    whose own run would is skipped for cost (its run says so; ``survived`` is None).  Returns ``{scenario, engine, kind,
     survive, survived, runs: [...], largest_stable_dt}``; ``survived`` is None where the engine cannot
-    run the case.
+    run the case.  An error-controlled engine variant (:func:`~comparisons.accuracy_ladder.is_error_controlled`)
+    is not bisected: ``no_bisection`` says why, and ``largest_stable_dt`` stays None.
     """
     from pbm import scenario as catalog
 
@@ -134,12 +141,23 @@ def run_hard_case(scenario: str, engine: Any, bisect: dict[str, Any] | None, iso
             rec[hc["over"]] = x
             out["runs"].append(rec)
     else:
-        out["runs"].append(_slim(runner.run({**job, "dt": None}, timeout_s)))
+        steps = round(sc.time.duration / sc.time.dt) if sc.time is not None else 0
+        max_steps = (bisect or {}).get("max_steps")
+        if max_steps and steps > max_steps:  # as a ladder point over max_steps: skipped for cost, and said so
+            out["runs"].append({"dt": sc.time.dt, "steps": steps, "status": "skipped", "survived": None,
+                                "reason": f"skipped for cost: {steps} steps, more than the {max_steps} this run"
+                                          " allows a run (--max-steps)",
+                                "criteria": [], "metrics": {}, "notes": [], "config": {}, "phases": {},
+                                "params": {}})
+        else:
+            out["runs"].append(_slim(runner.run({**job, "dt": None}, timeout_s)))
     states = [r["survived"] for r in out["runs"]]
     out["survived"] = None if any(s is None for s in states) or not states else all(states)
     out["status"] = out["runs"][0]["status"] if out["runs"] else "unsupported"
     dt_range = hc.get("dt_range")
-    if dt_range and bisect is not None and out["survived"] is not None:
+    if dt_range and bisect is not None and out["survived"] is not None and is_error_controlled(engine):
+        out["no_bisection"] = NO_BISECTION
+    elif dt_range and bisect is not None and out["survived"] is not None:
         nominal = {r["dt"]: r["survived"] for r in out["runs"] if r.get("dt")}
         lo, hi = float(dt_range[0]), float(dt_range[1])
         max_steps = bisect.get("max_steps")

@@ -89,8 +89,20 @@ def runner_for(engine: Any, isolate: bool) -> InProcessRunner | ChildRunner:
         return InProcessRunner()
     base = engine if engine.startswith("student:") else "engines"
     if base not in _RUNNERS:
+        _close_with_this_process()
         _RUNNERS[base] = ChildRunner()
     return _RUNNERS[base]
+
+
+def _close_with_this_process() -> None:
+    """Have this process's children closed (and reaped) when it ends, a pool worker too: a
+    multiprocessing worker leaves through ``os._exit``, which skips :mod:`atexit` but runs multiprocessing's
+    own finalizers.  Reaped children count in the parent's ``RUSAGE_CHILDREN`` (the report's CPU seconds)
+    and outlive nothing."""
+    import multiprocessing.util
+
+    if not _RUNNERS:
+        multiprocessing.util.Finalize(None, close_runners, exitpriority=10)
 
 
 def run_isolated(scenario: str, engine: str, dt: float | None = None, overrides: dict[str, Any] | None = None,

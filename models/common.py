@@ -83,7 +83,7 @@ def first_order_tolerance(e1_norm: float, dt: float, steps: int, scale: float, w
     """The lecture scheme's leading global error dt·|e₁| ×1.25 plus rounding (comparisons.theory)."""
     bound = theory.REMAINDER_ALLOWANCE * e1_norm * dt + theory.roundoff(steps, scale)
     return Tolerance(bound, f"{what}: semi-implicit Euler's leading global error dt·|e₁| = {e1_norm * dt:.3g}"
-                            f" (variational equation, comparisons.theory) ×{theory.REMAINDER_ALLOWANCE}"
+                            f" (the variational equation along the exact motion) ×{theory.REMAINDER_ALLOWANCE}"
                             f" for the O(dt²) remainder, plus rounding")
 
 

@@ -45,7 +45,7 @@ def parabola_truth(req: Request) -> Truth:
     T = req.duration
     scale = float(np.abs(x).max() + np.abs(v).max())
     tol_pos = 0.5 * g * T * req.dt * (1 + 1e-9) + theory.roundoff(req.steps, scale)
-    why = "semi-implicit Euler on constant acceleration is exactly ½|g|·t·dt off the parabola (comparisons.theory)"
+    why = "semi-implicit Euler on constant acceleration is exactly ½|g|·t·dt off the parabola"
     # each sample's own bound: ½|g|·t·dt at its time t, and the rounding of the k steps taken so far
     rounding = np.array([theory.roundoff(k, scale) for k in req.sample_steps()])
     return Truth(

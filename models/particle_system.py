@@ -63,7 +63,7 @@ def explosion_truth(req: Request) -> Truth:
         values={"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
                 "final_positions": x.tolist()},
         tolerances={"position_error_max_particle": Tolerance(
-            tol, "every particle is a free fall: semi-implicit Euler is ½|g|·t·dt off (comparisons.theory)")})
+            tol, "every particle is a free fall: semi-implicit Euler is ½|g|·t·dt off its parabola")})
 
 
 def _worst_particle(i) -> float:

@@ -242,8 +242,8 @@ def _tolerance(norm: float, dt: float, steps: int, scale: float, what: str) -> T
     plus rounding."""
     lead = norm * dt
     return Tolerance(theory.REMAINDER_ALLOWANCE * lead + theory.roundoff(steps, scale),
-                     f"{what}: semi-implicit Euler's global error dt·|e₁| + dt²·|e₂| = {lead:.3g} (e₁ from the"
-                     f" variational equation, comparisons.theory; e₂ from the next order, second_order_error)"
+                     f"{what}: semi-implicit Euler's global error dt·|e₁| + dt²·|e₂| = {lead:.3g} (e₁ and e₂, its"
+                     f" first- and second-order terms, from the variational equation along the exact motion)"
                      f" ×{theory.REMAINDER_ALLOWANCE} for the O(dt³) remainder, plus rounding")
 
 

@@ -95,7 +95,8 @@ def scenario_entry(sc: catalog.Scenario) -> dict[str, Any]:
     plot = sc.plot or (asdict(sc.spec.plot) if sc.spec.plot else None)
     return {"title": sc.title, "model": sc.model, "lecture": sc.lecture, "checks": sc.checks, "truth": sc.truth,
             "time": sc.time.model_dump() if sc.time else None, "hard_case": sc.hard_case,
-            "primary": {"metric": prim[0], "unit": prim[1], "target": prim[2]} if prim else None, "plot": plot}
+            "primary": {"metric": prim[0], "unit": prim[1], "target": prim[2]} if prim else None, "plot": plot,
+            "metrics": {m.name: {"unit": m.unit, "doc": m.doc} for m in sc.spec.metrics}}
 
 
 def resolve_engines(engines: list[str] | None) -> list[str]:
@@ -158,6 +159,17 @@ def build_report(out_dir: str = "reports/out", quick: bool = False, engines: lis
     config.dts()  # validates the ladder
     bisect = BISECT_QUICK if quick else BISECT_FULL
     engine_list = resolve_engines(engines)
+    quick_subset = None
+    if quick:
+        from comparisons.accuracy_ladder import DEFAULT_TARGETS, QUICK_TARGETS
+
+        from .quick import quick_engines, subset
+
+        left_out: list[str] = []
+        if not engines:  # named engines run as named
+            engine_list, left_out = quick_engines(engine_list)
+        quick_subset = subset(left_out, config, LadderConfig(), QUICK_TARGETS, DEFAULT_TARGETS, BISECT_QUICK,
+                              BISECT_FULL)
     scenario_list = resolve_scenarios(scenarios)
     out = Path(out_dir)
     try:
@@ -166,7 +178,7 @@ def build_report(out_dir: str = "reports/out", quick: bool = False, engines: lis
         raise PbmError(f"cannot create the output folder {out_dir}: {exc.strerror}") from None
     support = support_matrix(scenario_list, engine_list)
     results: dict[str, Any] = {
-        "schema": SCHEMA, "complete": False, "quick": quick,
+        "schema": SCHEMA, "complete": False, "quick": quick, "quick_subset": quick_subset,
         "command": environment.command_line(argv), "argv": list(argv or []),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "git_revision": environment.git_revision(), "machine": environment.machine(),
@@ -226,8 +238,9 @@ def build_report(out_dir: str = "reports/out", quick: bool = False, engines: lis
 
 
 def phase_totals(results: dict[str, Any]) -> dict[str, float]:
-    """Seconds spent in the engines, in truth computation and in evaluation, summed over every run."""
-    tot = {"engine_s": 0.0, "truth_s": 0.0, "eval_s": 0.0}
+    """Seconds spent in the engines, in truth computation and in evaluation, and the CPU seconds of the
+    workers' children over their jobs (``cpu_s``), summed over every run."""
+    tot = {"engine_s": 0.0, "truth_s": 0.0, "eval_s": 0.0, "cpu_s": 0.0}
 
     def add(ph: dict[str, Any] | None) -> None:
         for k in tot:

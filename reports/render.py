@@ -13,6 +13,7 @@ from markupsafe import Markup
 from comparisons.criteria import num
 
 from . import plots, summary, theme
+from . import quick as quick_mod
 
 
 def fmt(x: Any, digits: int = 4) -> str:
@@ -69,12 +70,42 @@ def dt_short(lsd: dict[str, Any] | None) -> str:
     return f"{prefix}{fmt(lsd.get('dt'), 3)} s"
 
 
+def verdict_title(cell: dict[str, Any]) -> str | None:
+    """The hover text of a summary cell: how the verdict was reached."""
+    if cell.get("state") == "n/a":
+        return "cannot run this model (its section says why)"
+    how = ("judged by the accuracy it was asked for" if cell.get("contract") else
+           "judged by its scheme's theoretical error at the scenario's dt")
+    return f"{cell.get('passed')} of the {cell.get('ran')} scenarios it ran passed; {how}"
+
+
+def verdict_label(cell: dict[str, Any]) -> str:
+    """A summary cell's badge text: 'pass 2/3' (ran 2 of the model's 3 scenarios, passed them all), 'FAIL 1 of
+    2' (1 of the 2 it ran failed), 'crashed 1 of 2', 'skipped', 'n/a'."""
+    state = cell.get("state")
+    if state in ("n/a", "skip") or cell.get("of") is None:
+        return {"n/a": "n/a", "skip": "skipped"}.get(state, str(state))
+    if state == "pass":
+        return f"pass {cell['ran']}/{cell['of']}"
+    word = "FAIL" if state == "fail" else "crashed"
+    return f"{word} {cell['ran'] - cell['passed']} of {cell['ran']}"
+
+
+def variant_tally(cells: dict[str, dict[str, Any]], labels: list[str], kind: str = "pass") -> str:
+    """'3 pass · 1 FAIL · 1 n/a': the states of an engine's folded variants, counted."""
+    names = ({"pass": "survived", "fail": "failed", "n/a": "n/a", "skip": "skipped"} if kind == "hard" else
+             {"pass": "pass", "fail": "FAIL", "crash": "crashed", "n/a": "n/a", "skip": "skipped"})
+    states = [cells[v]["state"] for v in labels]
+    return " · ".join(f"{states.count(k)} {name}" for k, name in names.items() if states.count(k))
+
+
 def _env() -> jinja2.Environment:
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(Path(__file__).parent / "templates")),
                              autoescape=True, trim_blocks=True, lstrip_blocks=True,
                              undefined=jinja2.StrictUndefined)
     env.filters.update(fmt=fmt, sortkey=sortkey, num=num)
-    env.globals.update(badge=badge, dt_text=dt_text, dt_short=dt_short, isfinite=lambda x: math.isfinite(num(x)))
+    env.globals.update(badge=badge, dt_text=dt_text, dt_short=dt_short, isfinite=lambda x: math.isfinite(num(x)),
+                       verdict_title=verdict_title, verdict_label=verdict_label, variant_tally=variant_tally)
     return env
 
 
@@ -216,7 +247,9 @@ def render_page(results: dict[str, Any]) -> str:
         names = [n for n, s in scen.items() if s["model"] == model and not s.get("hard_case")]
         sections.append({"model": model, "title": titles.get(model, model),
                          "scenarios": [scenario_view(n, results, idx, cmap) for n in names]})
+    quick = results.get("quick_subset")
     body = _env().get_template("report.html.j2").render(
         r=results, s=summ, sections=sections, hard=hard_view(results, idx, summ, cmap),
-        appendix=appendix_view(results, idx), engines=engines, cmap=cmap)
+        appendix=appendix_view(results, idx), engines=engines, cmap=cmap,
+        quick_sentences=quick_mod.sentences(quick, fmt) if quick else [])
     return theme.page("pbm-harness report", body)

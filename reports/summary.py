@@ -10,6 +10,12 @@ from typing import Any
 
 from comparisons.cost import cheaper_ratio
 from comparisons.criteria import num
+from pbm.matrix import by_family
+
+from .findings import findings
+
+#: the implementation every engine is compared with, first in the summary
+REFERENCE = "reference"
 
 
 def model_titles(results: dict[str, Any]) -> dict[str, str]:
@@ -39,9 +45,11 @@ def main_metric(results: dict[str, Any], rec: dict[str, Any], scenario: str) -> 
 
 
 def record_state(rec: dict[str, Any] | None) -> str:
-    """pass | fail | crash | n/a for one default-dt record."""
-    if rec is None or rec.get("status") in ("unsupported", "skipped"):
+    """pass | fail | crash | skip (left out for cost) | n/a (cannot run it) for one default-dt record."""
+    if rec is None or rec.get("status") == "unsupported":
         return "n/a"
+    if rec.get("status") == "skipped":
+        return "skip"
     if rec.get("status") != "ok":
         return "crash"
     return "pass" if rec.get("passed") else "fail"
@@ -59,6 +67,30 @@ def index(results: dict[str, Any]) -> dict[str, Any]:
     return {"default": default, "ladders": ladders, "hard": hard}
 
 
+def columns(engines: list[str]) -> list[dict[str, Any]]:
+    """The summary's columns: the reference first, then one per engine, its variants folded under its default
+    (``{"family", "labels"}``, the default first)."""
+    groups = by_family(engines)
+    order = sorted(groups, key=lambda f: (f != REFERENCE, engines.index(groups[f][0])))
+    return [{"family": f, "labels": groups[f]} for f in order]
+
+
+def _aggregate(states: list[str]) -> str:
+    ran = [s for s in states if s not in ("n/a", "skip")]
+    if not ran:
+        return "skip" if "skip" in states else "n/a"
+    if all(s == "pass" for s in ran):
+        return "pass"
+    return "crash" if "crash" in ran and "fail" not in ran else "fail"
+
+
+def _common_reason(reasons: list[str | None]) -> str | None:
+    """What every engine says about a model it does not run, when they agree up to the first colon
+    (``not a physics-engine model: …``), else None."""
+    heads = {str(r).split(":")[0] for r in reasons if r}
+    return heads.pop() if len(heads) == 1 and all(reasons) else None
+
+
 def summarize(results: dict[str, Any]) -> dict[str, Any]:
     idx = index(results)
     engines = results["config"]["engines"]
@@ -68,24 +100,25 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
     by_model: dict[str, list[str]] = defaultdict(list)
     for n in lecture:
         by_model[scen[n]["model"]].append(n)
+    contracted = {lad["engine"] for lad in results.get("ladders", []) if lad.get("kind") == "accuracy"}
 
-    # pass matrix: lecture model × engine
-    passes = []
+    # pass matrix: lecture model × engine; the models only the reference runs are one line
+    passes, reference_only = [], []
     titles = model_titles(results)
     for model in section_order(results, set(by_model)):
         row = {"model": model, "title": titles.get(model, model), "cells": {}}
         for eng in engines:
             states = [record_state(idx["default"].get((n, eng))) for n in by_model[model]]
-            ran = [s for s in states if s != "n/a"]
-            if not ran:
-                state = "n/a"
-            elif all(s == "pass" for s in ran):
-                state = "pass"
-            else:
-                state = "crash" if "crash" in ran and "fail" not in ran else "fail"
-            row["cells"][eng] = {"state": state, "passed": sum(s == "pass" for s in ran), "ran": len(ran),
-                                 "of": len(states)}
-        passes.append(row)
+            ran = [s for s in states if s not in ("n/a", "skip")]
+            row["cells"][eng] = {"state": _aggregate(states), "passed": sum(s == "pass" for s in ran), "ran": len(ran),
+                                 "of": len(states), "contract": eng in contracted}
+        others = [e for e in engines if e != REFERENCE]
+        if others and all(row["cells"][e]["state"] == "n/a" for e in others):
+            row["why"] = _common_reason([(results["support"].get(n) or {}).get(e) for n in by_model[model]
+                                         for e in others])
+            reference_only.append(row)
+        else:
+            passes.append(row)
 
     # per scenario: most accurate at its dt, cheapest at the target error
     per_scenario = []
@@ -107,7 +140,8 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
             cheap = cheapest(n, engines, idx)
             if cheap and cheap.get("headline"):
                 headlines.append(cheap["headline"])
-            per_scenario.append({"scenario": n, "model": model, "accurate": acc, "cheapest": cheap})
+            if acc or cheap:
+                per_scenario.append({"scenario": n, "model": model, "accurate": acc, "cheapest": cheap})
 
     # hard cases: survival matrix
     hard_rows = []
@@ -120,11 +154,13 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
                 continue
             s = hc.get("survived")
             lsd = hc.get("largest_stable_dt") or {}
-            cells[eng] = {"state": "n/a" if s is None else ("pass" if s else "fail"), "largest_stable_dt": lsd,
-                          "why": _hard_why(hc)}
+            skipped = all(r.get("status") == "skipped" for r in hc.get("runs", [])) and hc.get("runs")
+            cells[eng] = {"state": "skip" if skipped else ("n/a" if s is None else ("pass" if s else "fail")),
+                          "largest_stable_dt": lsd, "why": _hard_why(hc)}
         hard_rows.append({"scenario": n, "title": scen[n]["title"], "survive": scen[n]["hard_case"].get("survive"),
                           "cells": cells})
-    return {"passes": passes, "per_scenario": per_scenario, "headlines": headlines, "hard": hard_rows,
+    return {"columns": columns(engines), "passes": passes, "reference_only": reference_only,
+            "per_scenario": per_scenario, "headlines": headlines, "hard": hard_rows,
             "findings": findings(results, idx, engines)}
 
 
@@ -176,42 +212,10 @@ def _hard_why(hc: dict[str, Any]) -> str:
     bad = []
     for r in runs:
         if r.get("status") not in ("ok", None):
-            bad.append(f"{r.get('status')}: {r.get('reason')}")
+            bad.append(str(r.get("reason") or r.get("status")))
             continue
         for c in r.get("criteria", []):
             if not c["passed"]:
                 where = f" at v = {r['v']:g} m/s" if "v" in r else ""
                 bad.append(f"{c['name']}{where}: {num(c['value']):.3g} > {num(c['limit']):.3g}")
     return "; ".join(bad[:3]) + (" …" if len(bad) > 3 else "")
-
-
-def findings(results: dict[str, Any], idx: dict[str, Any], engines: list[str]) -> list[dict[str, Any]]:
-    """Engine quirks and failures worth reading first: notes, changed settings, failed checks, crashes."""
-    out: list[dict[str, Any]] = []
-    notes: dict[str, dict[str, set[str]]] = defaultdict(lambda: {"engines": set(), "scenarios": set()})
-    for (scn, eng), rec in sorted(idx["default"].items()):
-        for note in rec.get("notes") or []:
-            notes[note]["engines"].add(eng)
-            notes[note]["scenarios"].add(scn)
-    for note, where in sorted(notes.items(), key=lambda kv: (sorted(kv[1]["engines"]), kv[0])):
-        out.append({"kind": "note", "engine": ", ".join(sorted(where["engines"])), "text": note,
-                    "scenarios": sorted(where["scenarios"])})
-    for (scn, eng), rec in sorted(idx["default"].items()):
-        if rec.get("status") in ("failed", "error"):
-            out.append({"kind": "crash", "engine": eng, "scenarios": [scn], "text": f"failed: {rec.get('reason')}"})
-            continue
-        for c in rec.get("checks") or []:
-            if not c.get("passed"):
-                out.append({"kind": "fail", "engine": eng, "scenarios": [scn],
-                            "text": f"{c['metric']} = {num(c['value']):.4g} exceeds {num(c['bound']):.4g}"
-                                    f" ({c['why']})"})
-    for (scn, eng), lad in sorted(idx["ladders"].items()):
-        bad = [p for p in lad.get("points", []) if p.get("status") in ("failed", "error")]
-        if bad:
-            dts = ", ".join(f"{p['dt']:.3g}" for p in bad[:6])
-            out.append({"kind": "ladder", "engine": eng, "scenarios": [scn],
-                        "text": f"{len(bad)} ladder point(s) failed (dt = {dts} s): {bad[0].get('reason')}"})
-    for e in results.get("errors", []):
-        out.append({"kind": "crash", "engine": e["engine"], "scenarios": [e["scenario"]],
-                    "text": f"harness task failed: {e['reason']}"})
-    return out

@@ -64,6 +64,29 @@ figure.plot figcaption { color: var(--muted); font-size: 0.85rem; max-width: 560
 .plots { display: flex; flex-wrap: wrap; gap: 0.8rem 1.4rem; align-items: flex-start; }
 details { margin: 0.4rem 0; }
 summary { cursor: pointer; }
+header h1 { font-size: 1.5rem; margin-bottom: 0.2rem; }
+header p.note { margin: 0.2rem 0; }
+details.quick { margin: 0.4rem 0; padding: 0.4rem 0.8rem; font-size: 0.88rem; }
+nav.toc.line { font-size: 0.8rem; padding: 0.3rem 0.7rem; margin: 0.5rem 0; line-height: 1.6; }
+h2.first { margin-top: 0.8rem; }
+div.summary > h3:first-child { margin-top: 0.2rem; }
+table.matrix { width: 100%; table-layout: fixed; }
+table.matrix th.model { width: 27%; }
+table.matrix td { overflow-wrap: anywhere; }
+table.matrix td, table.matrix th { padding: 0.22rem 0.4rem; }
+details.variants { display: inline; margin: 0; }
+details.variants > summary { display: inline; font-size: 0.74rem; color: var(--muted); margin-left: 0.15rem;
+                             white-space: nowrap; }
+details.variants[open] > summary { display: block; margin: 0.15rem 0 0; }
+details.variants ul { list-style: none; margin: 0.1rem 0 0; padding: 0; font-size: 0.8rem; }
+details.variants li { margin: 0.08rem 0; }
+details.variants .vname { color: var(--muted); margin-right: 0.25rem; }
+p.reference-only { font-size: 0.88rem; margin: 0.3rem 0 0.6rem; }
+ul.findings { padding-left: 1.1rem; }
+ul.findings > li { margin: 0.25rem 0; }
+ul.findings details { display: inline; margin: 0; }
+ul.findings details > summary { display: inline; }
+ul.findings details[open] > summary { display: block; }
 @media print {
   html { font-size: 11px; }
   body { max-width: none; padding: 0; }

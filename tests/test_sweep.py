@@ -215,7 +215,7 @@ def test_failures_are_kept_at_their_dt_and_costly_points_are_skipped():
     assert {round(p["dt"], 6) for p in failed} == {round(1 / 30, 6), round(1 / 60, 6), round(1 / 240, 6)}
     assert "non-finite" in by[round(1 / 30, 10)]["reason"] and "exploded" in by[round(1 / 240, 10)]["reason"]
     skipped = [p for p in lad["points"] if p["status"] == "skipped"]
-    assert skipped and all(p["steps"] > 1000 and "max_steps" in p["reason"] for p in skipped)
+    assert skipped and all(p["steps"] > 1000 and "more than the 1000 this run allows" in p["reason"] for p in skipped)
     assert all(math.isnan(p["error"]) for p in failed + skipped)
 
 
@@ -269,5 +269,5 @@ def test_child_runner_turns_bad_input_into_pbm_error():
 def test_default_run_skipped_for_cost_says_so():
     cfg = LadderConfig(dt_max=1 / 30, dt_min=1 / 30 / 2**2, repeats=1, isolate=False, default_budget_s=0.0)
     lad = run_ladder("free_fall", "reference", cfg)
-    assert lad["default"]["status"] == "skipped" and "default_budget_s" in lad["default"]["reason"]
+    assert lad["default"]["status"] == "skipped" and "predicted" in lad["default"]["reason"] and "more than the 0 s" in lad["default"]["reason"]
     assert all(p["status"] == "ok" for p in lad["points"])  # the ladder itself still ran
