@@ -14,8 +14,10 @@ Ladder
     :func:`comparisons.worker.runner_for` (isolated in a child process by default).  A point predicted to take
     longer than ``point_budget_s`` is skipped for cost: its run is predicted as the previous point's run times
     (a_prev/a)^(1/2), the fastest growth of steps among these controllers (estimate order 2: implicit Euler);
-    after a timeout the tighter, costlier targets are marked not attempted.  Every target appears in
-    ``points`` with its status.
+    after a timeout the tighter, costlier targets are marked not attempted.  A tighter target is *not needed*
+    once the error is ten times below the target error of the cost comparison and has fallen with the accuracy
+    over the last two targets: the cost at the target is bracketed and α has three points.  Every target
+    appears in ``points`` with its status.
 
 Point
     ``accuracy`` (the target), ``dt`` (the request's dt: sample spacing and largest step), ``error`` (the
@@ -64,6 +66,10 @@ DEFAULT_TARGETS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 QUICK_TARGETS = (1e-3, 1e-6, 1e-9)
 #: error drop per halving of the target that still counts as falling: slope ¼ (module docstring)
 MIN_DROP = 2.0 ** 0.25
+#: a tighter target is not needed once the error is this many times below the cost comparison's target error …
+NEEDED_MARGIN = 10.0
+#: … and has fallen with the accuracy over this many consecutive targets (three points for the exponent)
+NEEDED_FALLS = 2
 #: the accuracy used for an engine that declares no DEFAULT_ACCURACY
 FALLBACK_ACCURACY = 1e-6
 
@@ -134,7 +140,8 @@ def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGE
         metric, unit, target = prim
         out.update(metric=metric, unit=unit, target=target)
         out["points"] = _points(runner, common, sorted((float(a) for a in targets), reverse=True), metric,
-                                timeout_s, point_budget_s, default_accuracy(engine) if default else None, shared)
+                                timeout_s, point_budget_s, default_accuracy(engine) if default else None, shared,
+                                target_error=target)
     if default:
         rec = shared.get("record") or runner.run({**common, "accuracy": default_accuracy(engine),
                                                   "trajectory": "plot", "warmup": not out["points"]}, timeout_s)
@@ -152,18 +159,34 @@ def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGE
     return out
 
 
+def _not_needed(points: list[dict[str, Any]], target_error: float | None) -> str | None:
+    """Why no tighter target is needed, or None: the last measured error is :data:`NEEDED_MARGIN` below the
+    target error of the cost comparison, and the error fell (by ≥ :data:`MIN_DROP` per halving of the target)
+    over the last :data:`NEEDED_FALLS` targets, so the cost at the target and the exponent α have their points."""
+    ok = [p for p in points if p.get("status") == "ok" and math.isfinite(num(p.get("error")))]
+    if target_error is None or len(ok) < NEEDED_FALLS + 1 or not num(ok[-1]["error"]) <= target_error / NEEDED_MARGIN:
+        return None
+    for p, q in zip(ok[-NEEDED_FALLS - 1:-1], ok[-NEEDED_FALLS:]):
+        halvings = math.log2(p["accuracy"] / q["accuracy"])
+        if not (num(q["error"]) > 0 and (num(p["error"]) / num(q["error"])) ** (1 / halvings) >= MIN_DROP):
+            return None
+    return (f"not needed: the error is {NEEDED_MARGIN:g}× below the target error {target_error:g} and fell with the"
+            f" accuracy over the last {NEEDED_FALLS} targets (the cost at the target and the exponent have their"
+            " points)")
+
+
 def _points(runner: Any, common: dict[str, Any], targets: list[float], metric: str, timeout_s: float,
             point_budget_s: float, default: float | None = None,
-            shared: dict[str, Any] | None = None) -> list[dict[str, Any]]:
-    """Every target as a point: measured, failed, or skipped (for cost, or after a timeout).  The point at
-    the ``default`` accuracy is the default run itself (the same job with a plotted trajectory), kept in
-    ``shared["record"]`` so it is not run twice."""
+            shared: dict[str, Any] | None = None, target_error: float | None = None) -> list[dict[str, Any]]:
+    """Every target as a point: measured, failed, or skipped (for cost, after a timeout, or not needed:
+    :func:`_not_needed`).  The point at the ``default`` accuracy is the default run itself (the same job with
+    a plotted trajectory), kept in ``shared["record"]`` so it is not run twice."""
     points: list[dict[str, Any]] = []
     gave_up: str | None = None
     first = True
     per_run, prev = 0.0, None  # wall s of one run of the previous measured point, and its target
     for a in targets:
-        skip = gave_up
+        skip = gave_up or _not_needed(points, target_error)
         if skip is None and prev is not None:
             predicted = per_run * math.sqrt(prev / a)
             if predicted > point_budget_s:

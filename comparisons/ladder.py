@@ -74,7 +74,7 @@ class LadderConfig:
     dt_min: float = 1e-5  # s
     ratio: int = 2  # dtₖ₊₁ = dtₖ / ratio
     max_steps: int = 200_000  # points needing more steps are skipped for cost
-    repeats: int = 5  # timed runs per point (minimum taken)
+    repeats: int = 3  # timed runs per point (minimum taken)
     repeat_budget_s: float = 0.5  # stop repeating a point once its runs (setup included) took this long, s
     point_budget_s: float = 8.0  # skip a point whose predicted run (ratio × the previous one's) is longer, s
     default_budget_s: float | None = None  # skip the run at the scenario's dt if predicted longer (quick)
@@ -152,9 +152,9 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
 
 
 def job_seconds(phases: dict[str, Any]) -> float:
-    """The seconds a job's runs cost: its CPU seconds where measured (steady on a busy machine, where wall
-    time swells with the other users' load), else the wall seconds of its runs."""
-    cpu = num(phases.get("cpu_s"))
+    """The seconds a job's engine runs cost: their CPU seconds where measured (steady on a busy machine,
+    where wall time swells with the other users' load), else their wall seconds."""
+    cpu = num(phases.get("engine_cpu_s"))
     return cpu if math.isfinite(cpu) else num(phases.get("engine_s"))
 
 

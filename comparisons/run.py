@@ -12,7 +12,7 @@ A job is a plain dict (it crosses process boundaries as JSON):
 ``scenario``, ``engine`` (a name, or an Implementation in this process), ``dt``, ``overrides``,
 ``duration`` — what to run; ``trajectory`` — ``"full"`` (the sampled trajectory in the record),
 ``"plot"`` (≤ 400 samples of it and of the truth's series) or None; ``measure`` — add ``phases``
-(engine_s, truth_s, eval_s), ``timing_runs`` and ``cost`` (s per simulated s, the minimum over
+(engine_s, truth_s, eval_s: wall s; engine_cpu_s: CPU s of the runs), ``timing_runs`` and ``cost`` (s per simulated s, the minimum over
 ``repeats`` runs, repeated while the runs so far, setup included, took less than ``repeat_budget_s``),
 after a ``warmup`` run if asked; ``assess`` — judge the
 hard case (:mod:`comparisons.stability`); ``survival_only`` — judge it without the truth (bisection
@@ -241,7 +241,7 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
                 "status": "skipped", "reason": f"skipped for size: {exc}"}
     rec = record_for(sc, request, impl.label)
     measure = bool(job.get("measure"))
-    phases = {"engine_s": 0.0, "truth_s": 0.0, "eval_s": 0.0}
+    phases = {"engine_s": 0.0, "engine_cpu_s": 0.0, "truth_s": 0.0, "eval_s": 0.0}
     if measure:
         rec["phases"] = phases
     why = impl.supports(sc.model, sc.name)
@@ -252,12 +252,13 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
     whole: list[float] = []  # wall s of each run, setup included (the repeat budget counts these)
 
     def run_once() -> Result:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             return impl.run(request)
         finally:
             whole.append(time.perf_counter() - t0)
             phases["engine_s"] += whole[-1]
+            phases["engine_cpu_s"] += time.process_time() - c0
 
     try:
         predicted = None

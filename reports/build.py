@@ -240,7 +240,7 @@ def build_report(out_dir: str = "reports/out", quick: bool = False, engines: lis
 def phase_totals(results: dict[str, Any]) -> dict[str, float]:
     """Seconds spent in the engines, in truth computation and in evaluation, and the CPU seconds of the
     workers' children over their jobs (``cpu_s``), summed over every run."""
-    tot = {"engine_s": 0.0, "truth_s": 0.0, "eval_s": 0.0, "cpu_s": 0.0}
+    tot = {"engine_s": 0.0, "engine_cpu_s": 0.0, "truth_s": 0.0, "eval_s": 0.0, "cpu_s": 0.0}
 
     def add(ph: dict[str, Any] | None) -> None:
         for k in tot:

@@ -80,12 +80,40 @@ def test_fit_of_error_against_target_and_cost_at_the_target_error():
     out = run_accuracy_ladder("free_fall", PowerLaw("ec"), DEFAULT_TARGETS, isolate=False, repeats=1)
     fit = out["accuracy_fit"]
     assert fit["exponent"] == pytest.approx(ALPHA, abs=1e-9) and fit["floor_accuracy"] is None
-    assert fit["n_points"] == len(DEFAULT_TARGETS)
+    ok = [p for p in out["points"] if p["status"] == "ok"]
+    assert fit["n_points"] == len(ok) >= 3
     a_star = (TARGET_ERROR / C) ** (1 / ALPHA)
     at = out["cost_at_target"]
     assert at["kind"] == "interpolated" and at["dt"] == out["dt"]
     assert at["accuracy"] == pytest.approx(a_star, rel=1e-9)
     assert at["cost"] == pytest.approx(W * a_star ** (-BETA), rel=1e-9)
+
+
+class Flat(PowerLaw):
+    """Error-controlled, but its error stays at 1e-6 m whatever the target (a floor below the target error)."""
+
+    def run_particle(self, request: Request) -> Result:
+        res = super().run_particle(request)
+        a = self.accuracy if self.accuracy is not None else self.DEFAULT_ACCURACY
+        lift = 1e-6 - C * a**ALPHA
+        for key in ("final_position",):
+            res.values[key][1] += lift
+        res.trajectory["position"] = [[x, y + lift, z] for x, y, z in res.trajectory["position"]]
+        return res
+
+
+def test_tighter_targets_than_the_ladder_needs_are_not_run():
+    """Once the error is ten times below the target error (1e-3 m) and has fallen over the last two targets,
+    the cost at the target is bracketed and α has three points: the tighter targets are kept, marked not
+    needed.  C·a^½ first reaches 1e-4 m at a = 1e-9 (6.3e-5 m), so 1e-10 is not run.  An error that does not
+    fall (a floor at 1e-6 m, below the target from the start) never stops the ladder: every target runs."""
+    out = run_accuracy_ladder("free_fall", PowerLaw("ec"), DEFAULT_TARGETS, isolate=False, repeats=1, default=False)
+    statuses = {p["accuracy"]: p["status"] for p in out["points"]}
+    assert [a for a, st in statuses.items() if st != "ok"] == [1e-10]
+    assert out["points"][-1]["reason"].startswith("not needed")
+    flat = run_accuracy_ladder("free_fall", Flat("ec"), DEFAULT_TARGETS, isolate=False, repeats=1, default=False)
+    assert [p["status"] for p in flat["points"]] == ["ok"] * len(DEFAULT_TARGETS)
+    assert all(p["error"] == pytest.approx(1e-6, rel=1e-6) for p in flat["points"])
 
 
 def test_a_point_predicted_too_costly_is_skipped_and_kept():

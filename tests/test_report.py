@@ -184,3 +184,76 @@ def test_chromium_loads_the_page_and_shows_the_plots(small_report: Path, tmp_pat
     assert float(np.var(img)) > 1e-3
     colourful = np.mean(np.ptp(img, axis=2) > 0.15)  # the pass/fail badges and links are coloured
     assert colourful > 1e-4
+
+
+#: measures the rendered page in the browser and leaves the numbers on <body data-layout="…">
+LAYOUT_JS = """<script>
+(function () {
+  var W = window.innerWidth, H = window.innerHeight, out = {W: W, H: H};
+  out.docOverflow = document.documentElement.scrollWidth - W;
+  var sm = document.querySelector('div.summary');
+  out.summaryOverflow = sm.scrollWidth - sm.clientWidth;
+  out.tables = Array.prototype.map.call(sm.querySelectorAll('table'), function (t) {
+    return [t.id, t.getBoundingClientRect().right, t.scrollWidth - t.clientWidth]; });
+  out.cells = Array.prototype.filter.call(sm.querySelectorAll('td, th'), function (c) {
+    return c.scrollWidth > c.clientWidth + 1; }).map(function (c) { return c.textContent.trim().slice(0, 40); });
+  var th = Array.prototype.filter.call(document.querySelectorAll('#pass-matrix th'),
+                                       function (h) { return h.textContent.trim() === 'reference'; })[0];
+  if (th) { var r = th.getBoundingClientRect(); out.ref = [r.left, r.right, r.top, r.bottom]; }
+  document.body.setAttribute('data-layout', JSON.stringify(out));
+})();
+</script>"""
+
+
+def every_engine(results: dict) -> dict:
+    """``results`` (a reference-only run) with its records copied to every registered engine and variant, so
+    the summary has the columns and names of a full run (a rendering test: the numbers are the reference's)."""
+    import copy
+
+    from pbm.matrix import engine_labels
+
+    labels = engine_labels()
+    out = copy.deepcopy(results)
+    out["config"]["engines"] = labels
+    for key in ("ladders", "hard_cases"):
+        out[key] = [{**copy.deepcopy(x), "engine": e} for x in results[key] for e in labels]
+    out["support"] = {n: {e: None for e in labels} for n in results["support"]}
+    return out
+
+
+def layout(exe: str, page: Path, profile: Path, width: int = 1400, height: int = 900) -> dict:
+    """The page's layout in Chromium at width × height px (LAYOUT_JS's numbers)."""
+    probe = page.with_name("layout.html")
+    probe.write_text(page.read_text().replace("</body>", LAYOUT_JS + "</body>"))
+    dom = browser(exe, profile, f"--window-size={width},{height}", "--dump-dom", probe.resolve().as_uri())
+    assert dom.returncode == 0, dom.stderr[-500:]
+    found = re.search(r'data-layout="([^"]*)"', dom.stdout)
+    assert found, "the layout probe did not run"
+    return json.loads(unescape(found.group(1)))
+
+
+def test_chromium_the_summary_fits_1400_px_with_the_reference_first_on_screen(small_report: Path, tmp_path: Path,
+                                                                            monkeypatch):
+    """With every registered engine and variant, the summary at 1400 px has no sideways scroll (neither the
+    page, the summary box nor any of its tables is wider than its box) and the pass matrix's reference column
+    is inside the first screen; no cell's content spills out of it.  Control: the old layout, one column per
+    variant, does overflow, so the measurement can see what it checks."""
+    exe = chromium()
+    data = every_engine(load_results(small_report / "results.json"))
+    page = render_report(data, tmp_path / "wide")
+    got = layout(exe, page, tmp_path / "p3")
+    assert got["W"] == 1400
+    assert got["docOverflow"] <= 0 and got["summaryOverflow"] <= 0, got
+    assert all(right <= got["W"] and over <= 0 for _id, right, over in got["tables"]), got["tables"]
+    assert got["cells"] == [], got["cells"]  # nothing spills out of its cell either
+    left, right, top, bottom = got["ref"]
+    assert 0 <= left and right <= got["W"] and bottom <= got["H"], got["ref"]
+    assert "reference" == re.search(r'id="pass-matrix".*?<th class="engine">([^<]+)</th>', page.read_text(),
+                                    re.S).group(1)
+
+    import reports.summary
+
+    monkeypatch.setattr(reports.summary, "columns", lambda engines: [{"family": e, "labels": [e]} for e in engines])
+    flat = layout(exe, render_report(data, tmp_path / "flat"), tmp_path / "p4")
+    assert flat["summaryOverflow"] > 0 or flat["cells"] or any(over > 0 or right > flat["W"]
+                                                               for _i, right, over in flat["tables"])
