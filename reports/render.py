@@ -92,10 +92,12 @@ def verdict_label(cell: dict[str, Any]) -> str:
 
 
 def variant_tally(cells: dict[str, dict[str, Any]], labels: list[str], kind: str = "pass") -> str:
-    """'3 pass · 1 FAIL · 1 n/a': the states of an engine's folded variants, counted."""
+    """'3 pass · 1 FAIL · 1 n/a': the states of an engine's folded variants, counted ('rk3: pass' for one)."""
     names = ({"pass": "survived", "fail": "failed", "n/a": "n/a", "skip": "skipped"} if kind == "hard" else
              {"pass": "pass", "fail": "FAIL", "crash": "crashed", "n/a": "n/a", "skip": "skipped"})
     states = [cells[v]["state"] for v in labels]
+    if len(labels) == 1:  # one variant: its name and its state
+        return f"{labels[0].partition(':')[2] or labels[0]}: {names.get(states[0], states[0])}"
     return " · ".join(f"{states.count(k)} {name}" for k, name in names.items() if states.count(k))
 
 

@@ -137,14 +137,16 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
                     tied = sorted(e for e, v in vals.items() if v <= best * (1 + 1e-9) + 1e-300)
                     acc = {"metric": metric, "engines": tied, "value": best,
                            "dt": next(iter(ok.values())).get("dt"), "runner_up": _runner_up(vals, tied)}
+            if len(ok) < 2:  # nothing to compare: one engine (the reference) or none ran it
+                continue
             cheap = cheapest(n, engines, idx)
             if cheap and cheap.get("headline"):
                 headlines.append(cheap["headline"])
             if acc or cheap:
                 per_scenario.append({"scenario": n, "model": model, "accurate": acc, "cheapest": cheap})
 
-    # hard cases: survival matrix
-    hard_rows = []
+    # hard cases: survival matrix (the cases only the reference runs: one line)
+    hard_rows, hard_reference_only = [], []
     for n in hard_names:
         cells = {}
         for eng in engines:
@@ -157,10 +159,16 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
             skipped = all(r.get("status") == "skipped" for r in hc.get("runs", [])) and hc.get("runs")
             cells[eng] = {"state": "skip" if skipped else ("n/a" if s is None else ("pass" if s else "fail")),
                           "largest_stable_dt": lsd, "why": _hard_why(hc)}
-        hard_rows.append({"scenario": n, "title": scen[n]["title"], "survive": scen[n]["hard_case"].get("survive"),
-                          "cells": cells})
+        row = {"scenario": n, "title": scen[n]["title"], "survive": scen[n]["hard_case"].get("survive"), "cells": cells}
+        others = [e for e in engines if e != REFERENCE]
+        if others and all(cells[e]["state"] == "n/a" for e in others):
+            row["why"] = _common_reason([(results["support"].get(n) or {}).get(e) for e in others])
+            hard_reference_only.append(row)
+        else:
+            hard_rows.append(row)
     return {"columns": columns(engines), "passes": passes, "reference_only": reference_only,
             "per_scenario": per_scenario, "headlines": headlines, "hard": hard_rows,
+            "hard_reference_only": hard_reference_only,
             "findings": findings(results, idx, engines)}
 
 

@@ -164,3 +164,63 @@ def test_drake_rk3_ladder():
     assert abs(out["accuracy_fit"]["exponent"] - 1.0) <= 2 * 3 * math.log(4 / 3) / math.log(100)
     assert out["cost_at_target"]["kind"] == "upper_bound"  # 3e-6 m at 1e-5 is already below 1e-3 m
     assert np.isfinite(out["default"]["metrics"]["position_error_max"])
+
+
+# -- verdicts by contract: an error-controlled run is judged by the accuracy it was asked for --------------
+
+def test_accuracy_bound_is_n_local_errors_growing_at_most_linearly():
+    """a·N·max(1, S)·(1 + T/1 s): N steps of local error a (absolute below 1, relative above), each growing
+    at most linearly over the time left."""
+    from comparisons.accuracy_contract import accuracy_bound
+
+    assert accuracy_bound(1e-6, 1000, 0.5, 2.0) == pytest.approx(1e-6 * 1000 * 1.0 * 3.0, rel=1e-15)
+    assert accuracy_bound(1e-6, 1000, 4.0, 2.0) == pytest.approx(1e-6 * 1000 * 4.0 * 3.0, rel=1e-15)
+    assert accuracy_bound(1e-6, 0, 1.0, 0.0) == pytest.approx(1e-6, rel=1e-15)  # at least one step
+
+
+class Ignores(PowerLaw):
+    """Claims error control but ignores the target: a coarse fixed step's error (0.05 m) in 35 steps."""
+
+    def run_particle(self, request: Request) -> Result:
+        res = super().run_particle(request)
+        a = self.accuracy if self.accuracy is not None else self.DEFAULT_ACCURACY
+        lift = 0.05 - C * a**ALPHA
+        res.values["final_position"][1] += lift
+        res.trajectory["position"] = [[x, y + lift, z] for x, y, z in res.trajectory["position"]]
+        res.steps = 35
+        return res
+
+
+def test_an_error_controlled_run_is_judged_by_its_requested_accuracy():
+    """The verdict of an error-controlled run is its primary error against what the requested accuracy
+    allows (the lecture's semi-implicit Euler bound at dt stays in ``lecture_checks``, not the verdict).  A
+    faithful controller (error C·√a over 10/√a steps) passes at every target; one that ignores its target
+    (0.05 m in 35 steps) fails where the accuracy allows less: 1e-4 × 35 × 1.46 m × 2 ≈ 0.010 m.  A fixed-step
+    variant of the same engine keeps the lecture's checks."""
+    from comparisons.run import run_job
+
+    for a in (1e-2, 1e-4, 1e-6):
+        rec = run_job({"scenario": "free_fall", "engine": PowerLaw("ec"), "accuracy": a})
+        c = rec["contract"]
+        assert rec["passed"] is True and c["requested"] == a and c["metric"] == "position_error_max"
+        assert c["achieved"] == pytest.approx(C * a**ALPHA, rel=1e-9) and c["steps_taken"] == round(10 / math.sqrt(a))
+        assert [k["metric"] for k in rec["checks"]] == ["position_error_max"] and rec["lecture_checks"]
+    bad = run_job({"scenario": "free_fall", "engine": Ignores("ec"), "accuracy": 1e-4})
+    assert bad["passed"] is False and bad["contract"]["achieved"] == pytest.approx(0.05, rel=1e-9)
+    assert bad["contract"]["bound"] < 0.05
+    fixed = run_job({"scenario": "free_fall", "engine": PowerLaw("fixed")})
+    assert "contract" not in fixed and "lecture_checks" not in fixed
+    assert {k["metric"] for k in fixed["checks"]} >= {"position_error_final", "velocity_error_final"}
+
+
+@pytest.mark.engine
+def test_drake_rk3_meets_its_accuracy_except_where_the_dynamics_amplify():
+    """Drake's RK3 at 1e-6: within what the accuracy allows on the stable axis (error 5e-5 rad/s against
+    ≈ 0.3), not on the intermediate axis, whose flip amplifies local errors exponentially (error ≈ 2|ω|)."""
+    pytest.importorskip("pydrake")
+    from comparisons.run import run_job
+
+    stable = run_job({"scenario": "torque_free_stable", "engine": "drake:rk3", "dt": 1 / 30, "accuracy": 1e-6})
+    flip = run_job({"scenario": "torque_free_tumbling", "engine": "drake:rk3", "dt": 1 / 30, "accuracy": 1e-6})
+    assert stable["passed"] and stable["contract"]["achieved"] < stable["contract"]["bound"] / 100
+    assert not flip["passed"] and flip["contract"]["achieved"] > 10 * flip["contract"]["bound"]

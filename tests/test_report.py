@@ -257,3 +257,47 @@ def test_chromium_the_summary_fits_1400_px_with_the_reference_first_on_screen(sm
     flat = layout(exe, render_report(data, tmp_path / "flat"), tmp_path / "p4")
     assert flat["summaryOverflow"] > 0 or flat["cells"] or any(over > 0 or right > flat["W"]
                                                                for _i, right, over in flat["tables"])
+
+
+def _fail(results: dict, scenario: str, engine: str, metric: str, note: str) -> None:
+    """Make ``engine``'s default run of ``scenario`` fail its check on ``metric`` (value 10× the bound)."""
+    lad = next(x for x in results["ladders"] if x["scenario"] == scenario and x["engine"] == engine)
+    rec = lad["default"]
+    for c in rec["checks"]:
+        if c["metric"] == metric:
+            c["value"], c["passed"] = 10 * float(c["bound"]) + 1e-9, False
+    rec["passed"], rec["notes"] = False, [note]
+
+
+def test_findings_are_grouped_by_cause_with_the_notes_of_the_runs_they_concern(small_report: Path):
+    """Two variants of one engine failing the same check are one finding (the engine named with its variants);
+    a second engine failing it is another (its cause is its own); the notes of the failing runs ride with their
+    finding, and no passing run's note reaches the summary.  A model no engine but the reference runs is one
+    line, with the reason the engines give."""
+    from reports.summary import summarize
+
+    data = every_engine(load_results(small_report / "results.json"))
+    for lad in data["ladders"]:
+        if lad["default"]:
+            lad["default"]["notes"] = [f"a harmless note of {lad['engine']}"]
+    _fail(data, "free_fall", "mujoco", "position_error_max", "mujoco's quirk")
+    _fail(data, "free_fall", "mujoco:rk4", "position_error_max", "rk4's quirk")
+    _fail(data, "free_fall", "box2d", "position_error_max", "box2d's quirk")
+    others = [e for e in data["config"]["engines"] if e != "reference"]
+    data["ladders"] = [x for x in data["ladders"] if not (x["scenario"] == "inertia_sphere" and x["engine"] in others)]
+    data["support"]["inertia_sphere"] = {e: None if e == "reference" else "not a physics-engine model: a formula"
+                                         for e in data["config"]["engines"]}
+    s = summarize(data)
+    fails = [f for f in s["findings"] if f["kind"] == "fail"]
+    assert sorted(f["engines"] for f in fails) == [["box2d"], ["mujoco", "mujoco:rk4"]]
+    mj = next(f for f in fails if "mujoco" in f["engines"])
+    assert mj["sentence"].startswith("mujoco, mujoco:rk4 on free_fall") and "10× over" in mj["sentence"]
+    assert any("mujoco's quirk" in n for n in mj["notes"]) and any("rk4's quirk" in n for n in mj["notes"])
+    assert any(n.startswith("the bound: ") for n in mj["notes"])
+    assert not any("harmless" in n for f in s["findings"] for n in f["notes"])
+    assert [row["model"] for row in s["reference_only"]] == ["inertia"]
+    assert s["reference_only"][0]["why"] == "not a physics-engine model"
+    assert "inertia" not in [row["model"] for row in s["passes"]]
+    assert [c["family"] for c in s["columns"]][0] == "reference"
+    html = render_report(data, small_report.parent / "grouped").read_text()
+    assert 'id="reference-only"' in html and html.count("harmless note") >= 1  # in the model's section, folded
