@@ -76,7 +76,7 @@ class LadderConfig:
     max_steps: int = 200_000  # points needing more steps are skipped for cost
     repeats: int = 3  # timed runs per point (minimum taken)
     repeat_budget_s: float = 0.5  # stop repeating a point once its runs (setup included) took this long, s
-    point_budget_s: float = 8.0  # skip a point whose predicted run (ratio × the previous one's) is longer, s
+    point_budget_s: float = 4.0  # skip a point whose predicted run (ratio × the previous one's) is longer, s
     default_budget_s: float | None = None  # skip the run at the scenario's dt if predicted longer (quick)
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process
