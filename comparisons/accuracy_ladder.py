@@ -116,8 +116,8 @@ def accuracy_fit(points: list[dict[str, Any]]) -> dict[str, Any]:
 
 def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGETS, truth_cache: str | None = None,
                         isolate: bool = True, timeout_s: float = 120.0, *, dt: float | None = None,
-                        repeats: int = 3, repeat_budget_s: float = 0.5, point_budget_s: float = 4.0,
-                        default: bool = True) -> dict[str, Any]:
+                        repeats: int = 3, repeat_budget_s: float = 0.3, point_budget_s: float = 4.0,
+                        default: bool = True, warmup: bool = True) -> dict[str, Any]:
     """Run ``scenario`` on the error-controlled ``engine`` at each target accuracy (module docstring).
 
     ``engine`` is a registered label (``drake:rk3``; run in a child process when ``isolate``) or an
@@ -141,10 +141,11 @@ def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGE
         out.update(metric=metric, unit=unit, target=target)
         out["points"] = _points(runner, common, sorted((float(a) for a in targets), reverse=True), metric,
                                 timeout_s, point_budget_s, default_accuracy(engine) if default else None, shared,
-                                target_error=target)
+                                target_error=target, warmup=warmup)
     if default:
         rec = shared.get("record") or runner.run({**common, "accuracy": default_accuracy(engine),
-                                                  "trajectory": "plot", "warmup": not out["points"]}, timeout_s)
+                                                  "trajectory": "plot", "warmup": warmup and not out["points"]},
+                                                 timeout_s)
         rec.setdefault("engine", label)
         out["default"] = rec
     if prim is None or sc.time is None:
@@ -177,7 +178,8 @@ def _not_needed(points: list[dict[str, Any]], target_error: float | None) -> str
 
 def _points(runner: Any, common: dict[str, Any], targets: list[float], metric: str, timeout_s: float,
             point_budget_s: float, default: float | None = None,
-            shared: dict[str, Any] | None = None, target_error: float | None = None) -> list[dict[str, Any]]:
+            shared: dict[str, Any] | None = None, target_error: float | None = None,
+            warmup: bool = True) -> list[dict[str, Any]]:
     """Every target as a point: measured, failed, or skipped (for cost, after a timeout, or not needed:
     :func:`_not_needed`).  The point at the ``default`` accuracy is the default run itself (the same job with
     a plotted trajectory), kept in ``shared["record"]`` so it is not run twice."""
@@ -198,11 +200,12 @@ def _points(runner: Any, common: dict[str, Any], targets: list[float], metric: s
                            "error": math.nan, "cost": math.nan})
             continue
         is_default = default is not None and math.isclose(a, default, rel_tol=1e-12)
-        rec = runner.run({**common, "accuracy": a, "warmup": first, **({"trajectory": "plot"} if is_default else {})},
+        warm = first and warmup
+        rec = runner.run({**common, "accuracy": a, "warmup": warm, **({"trajectory": "plot"} if is_default else {})},
                          timeout_s)
         if is_default and shared is not None:
             shared["record"] = rec
-        runs = len(rec.get("timing_runs") or [0]) + (1 if first else 0)
+        runs = len(rec.get("timing_runs") or [0]) + (1 if warm else 0)
         measured = job_seconds(rec.get("phases") or {}) / runs
         if math.isfinite(measured) and rec.get("status") == "ok":
             per_run, prev = measured, a

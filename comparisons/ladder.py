@@ -75,17 +75,19 @@ class LadderConfig:
     ratio: int = 2  # dtₖ₊₁ = dtₖ / ratio
     max_steps: int = 200_000  # points needing more steps are skipped for cost
     repeats: int = 3  # timed runs per point (minimum taken)
-    repeat_budget_s: float = 0.5  # stop repeating a point once its runs (setup included) took this long, s
+    repeat_budget_s: float = 0.3  # stop repeating a point once its runs (setup included) took this long, s
     point_budget_s: float = 4.0  # skip a point whose predicted run (ratio × the previous one's) is longer, s
     default_budget_s: float | None = None  # skip the run at the scenario's dt if predicted longer (quick)
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process
+    warmup: bool = True  # an untimed run before the ladder's first point (first-call costs out of its timing)
 
     @classmethod
     def quick(cls) -> LadderConfig:
-        """Every other rung of the full ladder (÷4 per point) down to 1e-4 s, one timed run per point."""
+        """Every other rung of the full ladder (÷4 per point) down to 1e-4 s, one timed run per point and no
+        warm-up run (every engine's adapter warms up a throwaway copy of its scene itself)."""
         return cls(dt_min=1e-4, ratio=4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_budget_s=1.0,
-                   default_budget_s=8.0, point_timeout_s=60.0)
+                   default_budget_s=8.0, point_timeout_s=60.0, warmup=False)
 
     def dts(self) -> list[float]:
         """dt_max, dt_max/ratio, … down to the last one ≥ dt_min (s)."""
@@ -131,7 +133,7 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
         out.update(metric=metric, unit=unit, target=target)
         out["points"] = _ladder_points(sc, runner, common, config, metric)
     if default_dt:  # after the ladder, whose first point warmed the engine up
-        predicted = _predicted_default_s(sc, out["points"])
+        predicted = _predicted_default_s(sc, out["points"], config.warmup)
         if config.default_budget_s is not None and predicted > config.default_budget_s:
             request = sc.request()
             rec = {"scenario": sc.name, "engine": label, "dt": request.dt, "steps": request.steps,
@@ -139,7 +141,7 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
                                                   f" more than the {config.default_budget_s:g} s it allows one run"
                                                   " (--quick)"}
         else:
-            rec = runner.run({**common, "dt": None, "trajectory": "plot", "warmup": not out["points"],
+            rec = runner.run({**common, "dt": None, "trajectory": "plot", "warmup": config.warmup and not out["points"],
                               "limits": SINGLE_RUN_LIMITS, "oversized": "skip"}, config.point_timeout_s)
         rec.setdefault("engine", label)
         out["default"] = rec
@@ -158,14 +160,14 @@ def job_seconds(phases: dict[str, Any]) -> float:
     return cpu if math.isfinite(cpu) else num(phases.get("engine_s"))
 
 
-def _predicted_default_s(sc: Any, points: list[dict[str, Any]]) -> float:
+def _predicted_default_s(sc: Any, points: list[dict[str, Any]], warmup: bool = True) -> float:
     """Seconds one run at the scenario's own dt should take, scaled by steps from the finest measured
     point's run (setup included, so an overestimate when setup dominates); 0 when nothing was measured."""
     measured = [p for p in points if p.get("status") == "ok" and (p.get("phases") or {}).get("engine_s")]
     if sc.time is None or not measured:
         return 0.0
     last = measured[-1]
-    runs = max(1, len(last.get("timing_runs") or [0]) + (1 if last is points[0] else 0))
+    runs = max(1, len(last.get("timing_runs") or [0]) + (1 if warmup and last is points[0] else 0))
     per_run = job_seconds(last.get("phases") or {}) / runs
     steps = max(1, round(sc.time.duration / sc.time.dt))
     return per_run * max(1.0, steps / max(1, last.get("steps") or 1))
@@ -196,8 +198,9 @@ def _ladder_points(sc: Any, runner: Any, common: dict[str, Any], config: LadderC
             points.append({"dt": dt, "steps": steps, "status": "skipped", "reason": skip,
                            "error": math.nan, "cost": math.nan})
             continue
-        rec = runner.run({**common, "dt": dt, "warmup": first}, config.point_timeout_s)
-        runs = len(rec.get("timing_runs") or [0]) + (1 if first else 0)
+        warm = first and config.warmup
+        rec = runner.run({**common, "dt": dt, "warmup": warm}, config.point_timeout_s)
+        runs = len(rec.get("timing_runs") or [0]) + (1 if warm else 0)
         per_run = job_seconds(rec.get("phases") or {}) / runs
         per_run = per_run if math.isfinite(per_run) else 0.0
         first = False

@@ -20,6 +20,7 @@ probes); ``truth_cache`` — a directory shared by workers (:mod:`comparisons.tr
 the target accuracy of an error-controlled engine (set as its ``accuracy`` attribute before the run);
 ``limits`` — ``{max_steps, max_bytes, max_seconds}``: a larger run is refused before it starts
 (:class:`~pbm.scenario.SizeError`, bad input), or with ``oversized: "skip"`` recorded as skipped;
+``max_cpu_seconds`` (a report's budget): a run predicted to cost more CPU seconds is skipped for cost;
 ``progress`` — a bar with the estimated time left on stderr for a run predicted to take over 2 s.
 """
 
@@ -156,16 +157,17 @@ PROGRESS_ABOVE_S = 2.0
 PROBE_ABOVE_STEPS = 20_000
 
 
-def predict_seconds(impl: Implementation, request: Request) -> float | None:
-    """Wall seconds a run should take: a probe of the same request with fewer steps (200 to 5000, setup
-    included, so an overestimate when setup dominates), scaled by steps; None for short or static runs."""
+def predict_seconds(impl: Implementation, request: Request, clock: Any = time.perf_counter) -> float | None:
+    """Seconds a run should take on ``clock`` (wall by default; ``time.process_time`` for CPU seconds): a
+    probe of the same request with fewer steps (200 to 5000, setup included, so an overestimate when setup
+    dominates), scaled by steps; None for short or static runs."""
     if request.steps is None or request.steps <= PROBE_ABOVE_STEPS:
         return None
     n = max(200, min(5000, request.steps // 50))
     probe = dataclasses.replace(request, steps=n, sample_stride=max(1, n // 50))
-    t0 = time.perf_counter()
+    t0 = clock()
     impl.run(probe)
-    return (time.perf_counter() - t0) * request.steps / n
+    return (clock() - t0) * request.steps / n
 
 
 @contextmanager
@@ -271,6 +273,12 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
             if job.get("oversized") != "skip":
                 raise exc
             rec.update(status="skipped", reason=f"skipped for size: {exc}")
+            return rec
+        max_cpu = (job.get("limits") or {}).get("max_cpu_seconds")
+        cpu = predict_seconds(impl, request, time.process_time) if max_cpu is not None else None
+        if cpu is not None and cpu > max_cpu:  # a budget of the report's: skipped for cost, and said so
+            rec.update(status="skipped", reason=f"skipped for cost: one run predicted at {cpu:.2g} CPU-s, more"
+                                                f" than the {max_cpu:g} s this run allows a run")
             return rec
         if job.get("warmup"):
             run_once()

@@ -113,12 +113,14 @@ def _slim(rec: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_hard_case(scenario: str, engine: Any, bisect: dict[str, Any] | None, isolate: bool = True,
-                  truth_cache: str | None = None, timeout_s: float = 120.0) -> dict[str, Any]:
+                  truth_cache: str | None = None, timeout_s: float = 120.0,
+                  run_budget_s: float | None = None) -> dict[str, Any]:
     """Run a hard case at its own dt (or once per value of its ``over`` parameter) and, where it has a ``dt_range``, bisect.
 
     ``bisect``: None (no bisection) or ``{ratio, max_probes, max_steps}``; probes that would take more than
     ``max_steps`` steps are not run (the range's lower end is raised to duration / max_steps), and a case
-    whose own run would is skipped for cost (its run says so; ``survived`` is None).  Returns ``{scenario, engine, kind,
+    whose own run would is skipped for cost (its run says so; ``survived`` is None), as is a run predicted
+    (by a shorter probe) to cost more than ``run_budget_s`` CPU seconds.  Returns ``{scenario, engine, kind,
     survive, survived, runs: [...], largest_stable_dt}``; ``survived`` is None where the engine cannot
     run the case.  An error-controlled engine variant (:func:`~comparisons.accuracy_ladder.is_error_controlled`)
     is not bisected: ``no_bisection`` says why, and ``largest_stable_dt`` stays None.
@@ -132,7 +134,7 @@ def run_hard_case(scenario: str, engine: Any, bisect: dict[str, Any] | None, iso
     runner = runner_for(engine, isolate)
     label = engine if isinstance(engine, str) else engine.label
     job = {"scenario": sc.name, "engine": engine, "truth_cache": truth_cache, "assess": True, "repeats": 1,
-           "measure": True}
+           "measure": True, **({"limits": {"max_cpu_seconds": run_budget_s}} if run_budget_s else {})}
     out: dict[str, Any] = {"scenario": sc.name, "engine": label, "kind": hc.get("kind"), "survive": hc.get("survive"),
                            "runs": [], "largest_stable_dt": None}
     if hc.get("over"):  # one run per value of a parameter
@@ -179,5 +181,6 @@ def run_hard_case(scenario: str, engine: Any, bisect: dict[str, Any] | None, iso
 
 
 def hard_case_task(scenario: str, engine: str, bisect: dict[str, Any] | None, isolate: bool,
-                   truth_cache: str | None, timeout_s: float) -> dict[str, Any]:
-    return run_hard_case(scenario, engine, bisect, isolate=isolate, truth_cache=truth_cache, timeout_s=timeout_s)
+                   truth_cache: str | None, timeout_s: float, run_budget_s: float | None = None) -> dict[str, Any]:
+    return run_hard_case(scenario, engine, bisect, isolate=isolate, truth_cache=truth_cache, timeout_s=timeout_s,
+                         run_budget_s=run_budget_s)

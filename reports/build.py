@@ -39,7 +39,9 @@ SCHEMA = "pbm-report/1"
 
 #: bisection settings for the hard cases: stop at hi/lo ≤ ratio or after max_probes runs
 BISECT_FULL = {"ratio": 1.05, "max_probes": 12, "max_steps": 200_000}
-BISECT_QUICK = {"ratio": 1.6, "max_probes": 5, "max_steps": 20_000}
+BISECT_QUICK = {"ratio": 1.6, "max_probes": 4, "max_steps": 20_000}
+#: a hard case's run may cost this many ladder points' budget (CPU s) before it is skipped for cost
+HARD_RUN_POINTS = 2
 
 
 def _estimate_cost(sc: catalog.Scenario, config: LadderConfig) -> float:
@@ -72,13 +74,14 @@ def plan(scenarios: list[catalog.Scenario], engines: list[str], support: dict[st
             if sc.hard_case is not None:
                 tasks.append((cost * 2, ("hard", sc.name, eng),
                               hard_case_task, (sc.name, eng, bisect, config.isolate, truth_cache,
-                                               config.point_timeout_s)))
+                                               config.point_timeout_s, HARD_RUN_POINTS * config.point_budget_s)))
             elif is_error_controlled(eng) and sc.time is not None:
                 # an error-controlled integrator chooses its steps: a ladder of target accuracies instead of
                 # dt, at the dt ladder's coarsest step (the output spacing and the largest step allowed)
                 targets = list(QUICK_TARGETS if quick else DEFAULT_TARGETS)
                 options = {"repeats": config.repeats, "repeat_budget_s": config.repeat_budget_s,
-                           "point_budget_s": config.point_budget_s, "dt": min(config.dt_max, sc.time.duration)}
+                           "point_budget_s": config.point_budget_s, "dt": min(config.dt_max, sc.time.duration),
+                           "warmup": config.warmup}
                 tasks.append((cost, ("ladder", sc.name, eng), accuracy_ladder_task,
                               (sc.name, eng, targets, truth_cache, config.isolate, config.point_timeout_s,
                                options)))

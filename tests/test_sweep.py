@@ -271,3 +271,40 @@ def test_default_run_skipped_for_cost_says_so():
     lad = run_ladder("free_fall", "reference", cfg)
     assert lad["default"]["status"] == "skipped" and "predicted" in lad["default"]["reason"] and "more than the 0 s" in lad["default"]["reason"]
     assert all(p["status"] == "ok" for p in lad["points"])  # the ladder itself still ran
+
+
+# -- hard cases: what is run, and what is skipped for cost -------------------------------------------------
+
+def test_a_hard_case_longer_than_max_steps_is_skipped_for_cost_and_says_so():
+    """hard_long_horizon is 1e5 steps of 1 ms: over a 2e4-step cap it is not run, and its record says why."""
+    from comparisons.stability import run_hard_case
+
+    hc = run_hard_case("hard_long_horizon", "reference", {"ratio": 1.6, "max_probes": 4, "max_steps": 20_000},
+                       isolate=False)
+    assert hc["survived"] is None and [r["status"] for r in hc["runs"]] == ["skipped"]
+    assert "100000 steps, more than the 20000" in hc["runs"][0]["reason"]
+
+
+def test_a_run_predicted_over_its_cpu_budget_is_skipped_for_cost():
+    """A run of more than 2e4 steps is probed first (a few thousand steps, CPU seconds scaled by steps): over
+    ``max_cpu_seconds`` it is skipped for cost with the prediction; under it, it runs."""
+    job = {"scenario": "free_fall", "engine": "reference", "dt": 1e-5, "measure": True}
+    over = run_job({**job, "limits": {"max_cpu_seconds": 1e-9}})
+    assert over["status"] == "skipped" and "predicted at" in over["reason"] and "CPU-s" in over["reason"]
+    under = run_job({**job, "limits": {"max_cpu_seconds": 1e6}})
+    assert under["status"] == "ok" and under["steps"] == 100_000
+
+
+@pytest.mark.engine
+def test_an_error_controlled_variant_is_not_bisected_for_a_largest_stable_dt():
+    """Its dt only spaces the samples and caps the step: the case is judged at its own dt, and the record says
+    why there is no largest stable dt; a fixed-step engine on the same case is bisected."""
+    pytest.importorskip("pydrake")
+    from comparisons.stability import NO_BISECTION, run_hard_case
+
+    bisect = {"ratio": 1.6, "max_probes": 4, "max_steps": 20_000}
+    ec = run_hard_case("hard_stiff_drag", "drake:rk3", bisect, isolate=False)
+    assert ec["largest_stable_dt"] is None and ec["no_bisection"] == NO_BISECTION
+    assert not any(r.get("probe") for r in ec["runs"]) and ec["survived"] is not None
+    fixed = run_hard_case("hard_stiff_drag", "drake", bisect, isolate=False)
+    assert fixed["largest_stable_dt"]["kind"] in ("bracket", "at_least", "below") and "no_bisection" not in fixed
