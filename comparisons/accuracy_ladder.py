@@ -12,8 +12,9 @@ Ladder
     for ``--quick``).  Every job is ``{"scenario", "engine", "measure": True, "repeats", "repeat_budget_s",
     "accuracy": a, "dt": the scenario's dt (or the ``dt`` given)}``, run by
     :func:`comparisons.worker.runner_for` (isolated in a child process by default).  A point predicted to take
-    longer than ``point_budget_s`` is skipped for cost: its run is predicted as the previous point's run times
-    (a_prev/a)^(1/2), the fastest growth of steps among these controllers (estimate order 2: implicit Euler);
+    longer than ``point_budget_s`` CPU seconds is skipped for cost: its run is predicted as the previous
+    point's setup plus its stepping times (a_prev/a)^(1/2), the fastest growth of steps among these
+    controllers (estimate order 2: implicit Euler; :func:`comparisons.ladder.predicted_run_s`);
     after a timeout the tighter, costlier targets are marked not attempted.  A tighter target is *not needed*
     once the error is ten times below the target error of the cost comparison and has fallen with the accuracy
     over the last two targets: the cost at the target is bracketed and α has three points.  Every target
@@ -56,7 +57,7 @@ from pbm import scenario as catalog
 
 from .cost import cost_at_error
 from .criteria import num
-from .ladder import job_seconds, point_summary, primary_metric
+from .ladder import point_summary, predicted_run_s, primary_metric
 from .order import fit_order
 from .worker import runner_for
 
@@ -186,15 +187,15 @@ def _points(runner: Any, common: dict[str, Any], targets: list[float], metric: s
     points: list[dict[str, Any]] = []
     gave_up: str | None = None
     first = True
-    per_run, prev = 0.0, None  # wall s of one run of the previous measured point, and its target
+    last, prev = None, None  # the previous measured point's record, and its target
     for a in targets:
         skip = gave_up or _not_needed(points, target_error)
-        if skip is None and prev is not None:
-            predicted = per_run * math.sqrt(prev / a)
+        if skip is None and last is not None:
+            predicted = predicted_run_s(last[0], math.sqrt(prev / a), last[1])
             if predicted > point_budget_s:
-                skip = (f"skipped for cost: one run predicted at {predicted:.2g} s (the previous target's run ×"
-                        f" √(previous target / this one)), more than the {point_budget_s:g} s this run allows a"
-                        " point")
+                skip = (f"skipped for cost: one run predicted at {predicted:.2g} CPU-s (the previous target's"
+                        " setup and its stepping × √(previous target / this one)), more than the"
+                        f" {point_budget_s:g} s this run allows a point")
         if skip:
             points.append({"accuracy": a, "dt": common["dt"], "steps": None, "status": "skipped", "reason": skip,
                            "error": math.nan, "cost": math.nan})
@@ -205,10 +206,8 @@ def _points(runner: Any, common: dict[str, Any], targets: list[float], metric: s
                          timeout_s)
         if is_default and shared is not None:
             shared["record"] = rec
-        runs = len(rec.get("timing_runs") or [0]) + (1 if warm else 0)
-        measured = job_seconds(rec.get("phases") or {}) / runs
-        if math.isfinite(measured) and rec.get("status") == "ok":
-            per_run, prev = measured, a
+        if rec.get("status") == "ok":
+            last, prev = (rec, warm), a
         first = False
         point = point_summary(rec, metric)
         point.update(accuracy=a, request_steps=rec.get("steps"), steps=(rec.get("timing") or {}).get("steps"))

@@ -76,7 +76,7 @@ class LadderConfig:
     max_steps: int = 200_000  # points needing more steps are skipped for cost
     repeats: int = 3  # timed runs per point (minimum taken)
     repeat_budget_s: float = 0.3  # stop repeating a point once its runs (setup included) took this long, s
-    point_budget_s: float = 4.0  # skip a point whose predicted run (ratio × the previous one's) is longer, s
+    point_budget_s: float = 4.0  # skip a point whose run is predicted to cost more CPU s (predicted_run_s)
     default_budget_s: float | None = None  # skip the run at the scenario's dt if predicted longer (quick)
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process
@@ -153,24 +153,34 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
     return out
 
 
-def job_seconds(phases: dict[str, Any]) -> float:
-    """The seconds a job's engine runs cost: their CPU seconds where measured (steady on a busy machine,
-    where wall time swells with the other users' load), else their wall seconds."""
-    cpu = num(phases.get("engine_cpu_s"))
-    return cpu if math.isfinite(cpu) else num(phases.get("engine_s"))
+def predicted_run_s(rec: dict[str, Any], scale: float, warmup: bool = False) -> float:
+    """Seconds one run of a job like ``rec`` should take with ``scale`` times its steps: its setup plus
+    ``scale`` × its stepping.  A record has the wall seconds of its whole runs (``phases.engine_s``, setup
+    included; a ``warmup`` run among them) and of each run's timed stepping (``timing_runs``); their ratio
+    splits its CPU seconds (``phases.engine_cpu_s``, steady on a busy machine where wall time swells) into
+    setup and stepping.  Where setup dominates (a thousand bodies to build, a first run's imports), more steps
+    cost little more.  0 when nothing was measured."""
+    ph = rec.get("phases") or {}
+    walls = [w for w in (rec.get("timing_runs") or []) if math.isfinite(num(w))]
+    runs = max(1, len(walls) + (1 if warmup else 0))
+    whole = num(ph.get("engine_s")) / runs
+    cpu = num(ph.get("engine_cpu_s"))
+    cpu = (cpu if math.isfinite(cpu) else num(ph.get("engine_s"))) / runs
+    if not math.isfinite(cpu):
+        return 0.0
+    stepping = min(1.0, sum(walls) / len(walls) / whole) if walls and whole > 0 else 1.0
+    return cpu * (1.0 - stepping) + cpu * stepping * scale
 
 
 def _predicted_default_s(sc: Any, points: list[dict[str, Any]], warmup: bool = True) -> float:
     """Seconds one run at the scenario's own dt should take, scaled by steps from the finest measured
-    point's run (setup included, so an overestimate when setup dominates); 0 when nothing was measured."""
+    point's run (:func:`predicted_run_s`); 0 when nothing was measured."""
     measured = [p for p in points if p.get("status") == "ok" and (p.get("phases") or {}).get("engine_s")]
     if sc.time is None or not measured:
         return 0.0
     last = measured[-1]
-    runs = max(1, len(last.get("timing_runs") or [0]) + (1 if warmup and last is points[0] else 0))
-    per_run = job_seconds(last.get("phases") or {}) / runs
     steps = max(1, round(sc.time.duration / sc.time.dt))
-    return per_run * max(1.0, steps / max(1, last.get("steps") or 1))
+    return predicted_run_s(last, max(1.0, steps / max(1, last.get("steps") or 1)), warmup and last is points[0])
 
 
 def _ladder_points(sc: Any, runner: Any, common: dict[str, Any], config: LadderConfig,
@@ -178,31 +188,29 @@ def _ladder_points(sc: Any, runner: Any, common: dict[str, Any], config: LadderC
     """Every dt of the ladder as a point: measured, failed, or skipped (for cost, or after a timeout).
 
     A point is skipped for cost when it needs more than ``max_steps`` steps, or when one run of it is
-    predicted (``ratio`` × the previous point's run: as many times the steps) to take longer than
-    ``point_budget_s``.
+    predicted (:func:`predicted_run_s`: the previous point's setup and ``ratio`` × its stepping) to cost more
+    than ``point_budget_s`` CPU seconds.
     """
     points: list[dict[str, Any]] = []
     gave_up: str | None = None
     first = True
-    per_run = 0.0  # wall s of one run of the previous point (setup included)
+    predicted = 0.0  # CPU s of one run of the next point, from the previous one's
     for dt in config.dts():
         steps = max(1, round(sc.time.duration / dt))
         skip = gave_up or (f"skipped for cost: {steps} steps, more than the {config.max_steps} this run allows"
                            " a point (--max-steps)"
                            if steps > config.max_steps else None)
-        if skip is None and config.ratio * per_run > config.point_budget_s:
-            skip = (f"skipped for cost: one run predicted at {config.ratio * per_run:.2g} s ({config.ratio}×"
-                    f" the previous point's, as many more steps), more than the {config.point_budget_s:g} s this"
-                    " run allows a point")
+        if skip is None and predicted > config.point_budget_s:
+            skip = (f"skipped for cost: one run predicted at {predicted:.2g} CPU-s (the previous point's setup"
+                    f" and {config.ratio}× its stepping), more than the {config.point_budget_s:g} s this run"
+                    " allows a point")
         if skip:
             points.append({"dt": dt, "steps": steps, "status": "skipped", "reason": skip,
                            "error": math.nan, "cost": math.nan})
             continue
         warm = first and config.warmup
         rec = runner.run({**common, "dt": dt, "warmup": warm}, config.point_timeout_s)
-        runs = len(rec.get("timing_runs") or [0]) + (1 if warm else 0)
-        per_run = job_seconds(rec.get("phases") or {}) / runs
-        per_run = per_run if math.isfinite(per_run) else 0.0
+        predicted = predicted_run_s(rec, config.ratio, warm)
         first = False
         points.append(point_summary(rec, metric))
         if rec.get("status") == "unsupported":

@@ -44,12 +44,23 @@ BISECT_QUICK = {"ratio": 1.6, "max_probes": 4, "max_steps": 20_000}
 HARD_RUN_POINTS = 2
 
 
+def _bodies(sc: catalog.Scenario) -> int:
+    """How many bodies a scene has, as far as its request shows: the most rows of a numeric table among its
+    parameters (a particle system's initial velocities, one row per particle), else 1."""
+    rows = [len(v) for v in sc.request().params.values()
+            if isinstance(v, list) and v and all(isinstance(r, list) and r and
+                                                 all(isinstance(x, (int, float)) for x in r) for r in v)]
+    return max(rows, default=1)
+
+
 def _estimate_cost(sc: catalog.Scenario, config: LadderConfig) -> float:
-    """Steps a task will take (for ordering: longest first, so two workers finish together)."""
+    """Steps a task will take, times its model's cost per step and its bodies (for ordering: longest first,
+    so the workers finish together instead of one running a thousand-body ladder alone at the end)."""
     if sc.time is None:
         return 1.0
     steps = [min(round(sc.time.duration / dt), config.max_steps + 1) for dt in config.dts()]
-    return sc.spec.cost_weight * (sum(s for s in steps if s <= config.max_steps) + sc.time.duration / sc.time.dt)
+    return sc.spec.cost_weight * _bodies(sc) * (sum(s for s in steps if s <= config.max_steps)
+                                                + sc.time.duration / sc.time.dt)
 
 
 def plan(scenarios: list[catalog.Scenario], engines: list[str], support: dict[str, dict[str, str | None]],

@@ -81,14 +81,16 @@ def verdict_title(cell: dict[str, Any]) -> str | None:
 
 def verdict_label(cell: dict[str, Any]) -> str:
     """A summary cell's badge text: 'pass 2/3' (ran 2 of the model's 3 scenarios, passed them all), 'FAIL 1 of
-    2' (1 of the 2 it ran failed), 'crashed 1 of 2', 'skipped', 'n/a'."""
+    2' (1 of the 2 it ran failed), 'crashed 1 of 2', each with ', 1 skipped' where runs were left out for cost;
+    'skipped', 'n/a'."""
     state = cell.get("state")
     if state in ("n/a", "skip") or cell.get("of") is None:
         return {"n/a": "n/a", "skip": "skipped"}.get(state, str(state))
+    more = f", {cell['skipped']} skipped" if cell.get("skipped") else ""
     if state == "pass":
-        return f"pass {cell['ran']}/{cell['of']}"
+        return f"pass {cell['ran']}/{cell['of']}{more}"
     word = "FAIL" if state == "fail" else "crashed"
-    return f"{word} {cell['ran'] - cell['passed']} of {cell['ran']}"
+    return f"{word} {cell['ran'] - cell['passed']} of {cell['ran']}{more}"
 
 
 def variant_tally(cells: dict[str, dict[str, Any]], labels: list[str], kind: str = "pass") -> str:
