@@ -87,7 +87,7 @@ class LadderConfig:
         """Every other rung of the full ladder (÷4 per point) down to 1e-4 s, one timed run per point and no
         warm-up run (every engine's adapter warms up a throwaway copy of its scene itself)."""
         return cls(dt_min=1e-4, ratio=4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_budget_s=1.0,
-                   default_budget_s=8.0, point_timeout_s=60.0, warmup=False)
+                   default_budget_s=4.0, point_timeout_s=60.0, warmup=False)
 
     def dts(self) -> list[float]:
         """dt_max, dt_max/ratio, … down to the last one ≥ dt_min (s)."""
