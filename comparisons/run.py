@@ -159,15 +159,18 @@ PROBE_ABOVE_STEPS = 20_000
 
 def predict_seconds(impl: Implementation, request: Request, clock: Any = time.perf_counter) -> float | None:
     """Seconds a run should take on ``clock`` (wall by default; ``time.process_time`` for CPU seconds): a
-    probe of the same request with fewer steps (200 to 5000, setup included, so an overestimate when setup
-    dominates), scaled by steps; None for short or static runs."""
+    probe of the same request with fewer steps (200 to 5000), its setup as it is plus its stepping (the
+    result's timed ``wall_s`` against the probe's whole wall time) scaled by steps; None for short or static
+    runs."""
     if request.steps is None or request.steps <= PROBE_ABOVE_STEPS:
         return None
     n = max(200, min(5000, request.steps // 50))
     probe = dataclasses.replace(request, steps=n, sample_stride=max(1, n // 50))
-    t0 = clock()
-    impl.run(probe)
-    return (clock() - t0) * request.steps / n
+    t0, w0 = clock(), time.perf_counter()
+    result = impl.run(probe)
+    spent, wall = clock() - t0, time.perf_counter() - w0
+    stepping = min(1.0, max(0.0, float(result.wall_s) / wall)) if wall > 0 and result.wall_s else 1.0
+    return spent * (1.0 - stepping) + spent * stepping * request.steps / n
 
 
 @contextmanager
@@ -312,13 +315,6 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
     t0 = time.perf_counter()
     mode = job.get("trajectory")
     rec = complete_record(rec, sc, request, result, truth=truth, trajectories=mode == "full")
-    accuracy = _requested_accuracy(impl, job)
-    if accuracy is not None:  # an error-controlled run is judged by the accuracy it was asked for
-        from . import accuracy_contract
-        from .ladder import primary_metric
-
-        prim = primary_metric(sc)
-        rec = accuracy_contract.apply(rec, sc.spec, prim[0] if prim else None, accuracy, request, result, truth)
     if mode == "plot" and result.trajectory:
         rec["trajectory"] = downsample(to_jsonable(result.trajectory))
         series = {"t": request.sample_times().tolist(), **{k: np.asarray(v).tolist() for k, v in truth.series.items()}}
@@ -327,6 +323,13 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
         from . import stability
 
         rec["hard"] = stability.assess(sc, request, result, rec)
+    accuracy = _requested_accuracy(impl, job)
+    if accuracy is not None:  # an error-controlled run is judged by the accuracy it was asked for
+        from . import accuracy_contract
+        from .ladder import primary_metric
+
+        prim = primary_metric(sc)
+        rec = accuracy_contract.apply(rec, sc.spec, prim[0] if prim else None, accuracy, request, result, truth)
     phases["eval_s"] = time.perf_counter() - t0
     if not measure:
         return rec

@@ -43,8 +43,12 @@ def subset(left_out: list[str], quick: Any, full: Any, quick_targets: Any, full_
             "bisect": {"quick": dict(quick_bisect), "full": dict(full_bisect)}}
 
 
-def sentences(q: dict[str, Any], fmt: Any) -> list[str]:
-    """What the page says about a quick run's subset, one sentence per part (``fmt`` formats a number)."""
+def sentences(q: dict[str, Any]) -> list[str]:
+    """What the page says about a quick run's subset, one sentence per part."""
+
+    def fmt(x: float) -> str:
+        return f"{x:.3g}"
+
     lq, lf = q["ladder"]["quick"], q["ladder"]["full"]
     out = []
     if q["engines_left_out"]:
@@ -52,12 +56,15 @@ def sentences(q: dict[str, Any], fmt: Any) -> list[str]:
     out.append(f"dt ladder: {len(lq['dts'])} steps from {fmt(lq['dts'][0])} s to {fmt(lq['dts'][-1])} s"
                f" (÷{lq['ratio']} each; the full report has {len(lf['dts'])}, ÷{lf['ratio']} down to"
                f" {fmt(lf['dts'][-1])} s), {lq['repeats']} timed run(s) per point (full: up to {lf['repeats']}),"
-               f" points over {lq['max_steps']:,} steps or predicted over {fmt(lq['point_budget_s'])} s skipped"
-               f" (full: {lf['max_steps']:,} steps, {fmt(lf['point_budget_s'])} s).")
+               f" points over {lq['max_steps']:,} steps or predicted over {fmt(lq['point_budget_s'])} CPU-s skipped"
+               f" (full: {lf['max_steps']:,} steps, {fmt(lf['point_budget_s'])} s)"
+               + (f"; the run at a scenario's own dt skipped where predicted over {fmt(lq['default_budget_s'])}"
+                  " CPU-s (the findings list them)" if lq.get("default_budget_s") else "") + ".")
     out.append(f"Accuracy ladder of the error-controlled variants: targets "
                f"{', '.join(fmt(a) for a in q['targets']['quick'])} (full: {fmt(q['targets']['full'][0])} …"
                f" {fmt(q['targets']['full'][-1])}, {len(q['targets']['full'])} targets).")
     bq, bf = q["bisect"]["quick"], q["bisect"]["full"]
     out.append(f"Hard cases: the largest stable dt to within ×{bq['ratio']:g} in at most {bq['max_probes']} probes"
-               f" (full: ×{bf['ratio']:g}, {bf['max_probes']} probes).")
+               f" (full: ×{bf['ratio']:g}, {bf['max_probes']} probes); a case over {bq['max_steps']:,} steps is left"
+               " out (the findings list them).")
     return out

@@ -255,5 +255,5 @@ def render_page(results: dict[str, Any]) -> str:
     body = _env().get_template("report.html.j2").render(
         r=results, s=summ, sections=sections, hard=hard_view(results, idx, summ, cmap),
         appendix=appendix_view(results, idx), engines=engines, cmap=cmap,
-        quick_sentences=quick_mod.sentences(quick, fmt) if quick else [])
+        quick_sentences=quick_mod.sentences(quick) if quick else [])
     return theme.page("pbm-harness report", body)

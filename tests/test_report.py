@@ -301,3 +301,24 @@ def test_findings_are_grouped_by_cause_with_the_notes_of_the_runs_they_concern(s
     assert [c["family"] for c in s["columns"]][0] == "reference"
     html = render_report(data, small_report.parent / "grouped").read_text()
     assert 'id="reference-only"' in html and html.count("harmless note") >= 1  # in the model's section, folded
+
+
+def test_the_quick_run_is_a_stated_subset_chosen_by_a_rule(small_report: Path):
+    """Each engine keeps its default variant and its first error-controlled one, whatever engines are
+    registered; the others are left out, and the page's header says what the quick run leaves out."""
+    from comparisons.accuracy_ladder import is_error_controlled
+    from pbm.matrix import by_family, engine_labels
+    from reports.quick import quick_engines, sentences
+
+    labels = engine_labels()
+    kept, left = quick_engines(labels)
+    assert sorted(kept + left) == sorted(labels) and not set(kept) & set(left)
+    for fam, of in by_family(labels).items():
+        controlled = [v for v in of[1:] if is_error_controlled(v)]
+        assert [v for v in of if v in kept] == [of[0]] + controlled[:1], fam
+    assert quick_engines(["x", "x:a", "x:b", "y"]) == (["x", "y"], ["x:a", "x:b"])  # no variant controls errors
+    data = load_results(small_report / "results.json")
+    html = unescape((small_report / "index.html").read_text())
+    assert data["quick_subset"] and "Quick run: a stated subset of the full report." in html
+    for line in sentences(data["quick_subset"]):
+        assert line in html
