@@ -308,3 +308,19 @@ def test_an_error_controlled_variant_is_not_bisected_for_a_largest_stable_dt():
     assert not any(r.get("probe") for r in ec["runs"]) and ec["survived"] is not None
     fixed = run_hard_case("hard_stiff_drag", "drake", bisect, isolate=False)
     assert fixed["largest_stable_dt"]["kind"] in ("bracket", "at_least", "below") and "no_bisection" not in fixed
+
+
+def test_a_runs_cost_is_predicted_from_its_setup_and_its_stepping():
+    """A run's CPU seconds split into setup and stepping by the wall time of its timed stepping against its
+    whole run: 1 CPU-s over a 2 s run whose stepping took 0.2 s is 0.9 s of setup and 0.1 s of stepping, so
+    four times the steps cost 0.9 + 0.4 = 1.3 CPU-s (scaling the whole run would say 4: a thousand-body scene
+    slow to build is not a slow step).  A warm-up run counts as one more run of the same job."""
+    from comparisons.ladder import predicted_run_s
+
+    rec = {"phases": {"engine_s": 2.0, "engine_cpu_s": 1.0}, "timing_runs": [0.2]}
+    assert predicted_run_s(rec, 4.0) == pytest.approx(1.3, rel=1e-12)
+    assert predicted_run_s({**rec, "phases": {"engine_s": 4.0, "engine_cpu_s": 2.0}}, 4.0, warmup=True) == \
+        pytest.approx(1.3, rel=1e-12)
+    all_stepping = {"phases": {"engine_s": 1.0, "engine_cpu_s": 0.5}, "timing_runs": [1.0]}
+    assert predicted_run_s(all_stepping, 2.0) == pytest.approx(1.0, rel=1e-12)
+    assert predicted_run_s({"phases": {}}, 2.0) == 0.0
