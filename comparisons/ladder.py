@@ -141,7 +141,8 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
                                                   f" more than the {config.default_budget_s:g} s it allows one run"
                                                   " (--quick)"}
         else:
-            rec = runner.run({**common, "dt": None, "trajectory": "plot", "warmup": config.warmup and not out["points"],
+            warm = config.warmup and not out["points"]
+            rec = runner.run({**common, "dt": None, "trajectory": "plot", "warmup": warm,
                               "limits": SINGLE_RUN_LIMITS, "oversized": "skip"}, config.point_timeout_s)
         rec.setdefault("engine", label)
         out["default"] = rec

@@ -12,11 +12,11 @@ A job is a plain dict (it crosses process boundaries as JSON):
 ``scenario``, ``engine`` (a name, or an Implementation in this process), ``dt``, ``overrides``,
 ``duration`` — what to run; ``trajectory`` — ``"full"`` (the sampled trajectory in the record),
 ``"plot"`` (≤ 400 samples of it and of the truth's series) or None; ``measure`` — add ``phases``
-(engine_s, truth_s, eval_s: wall s; engine_cpu_s: CPU s of the runs), ``timing_runs`` and ``cost`` (s per simulated s, the minimum over
-``repeats`` runs, repeated while the runs so far, setup included, took less than ``repeat_budget_s``),
-after a ``warmup`` run if asked; ``assess`` — judge the
-hard case (:mod:`comparisons.stability`); ``survival_only`` — judge it without the truth (bisection
-probes); ``truth_cache`` — a directory shared by workers (:mod:`comparisons.truth_cache`); ``accuracy`` —
+(engine_s, truth_s, eval_s: wall s; engine_cpu_s: CPU s of the runs), ``timing_runs`` and ``cost`` (s
+per simulated s, the minimum over ``repeats`` runs, repeated while the runs so far, setup included, took
+less than ``repeat_budget_s``), after a ``warmup`` run if asked; ``assess`` — judge the hard case
+(:mod:`comparisons.stability`); ``survival_only`` — judge it without the truth (bisection probes);
+``truth_cache`` — a directory shared by workers (:mod:`comparisons.truth_cache`); ``accuracy`` —
 the target accuracy of an error-controlled engine (set as its ``accuracy`` attribute before the run);
 ``limits`` — ``{max_steps, max_bytes, max_seconds}``: a larger run is refused before it starts
 (:class:`~pbm.scenario.SizeError`, bad input), or with ``oversized: "skip"`` recorded as skipped;

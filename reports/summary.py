@@ -110,8 +110,9 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
         for eng in engines:
             states = [record_state(idx["default"].get((n, eng))) for n in by_model[model]]
             ran = [s for s in states if s not in ("n/a", "skip")]
-            row["cells"][eng] = {"state": _aggregate(states), "passed": sum(s == "pass" for s in ran), "ran": len(ran),
-                                 "of": len(states), "skipped": states.count("skip"), "contract": eng in contracted}
+            row["cells"][eng] = {"state": _aggregate(states), "passed": sum(s == "pass" for s in ran),
+                                 "ran": len(ran), "of": len(states), "skipped": states.count("skip"),
+                                 "contract": eng in contracted}
         others = [e for e in engines if e != REFERENCE]
         if others and all(row["cells"][e]["state"] == "n/a" for e in others):
             row["why"] = _common_reason([(results["support"].get(n) or {}).get(e) for n in by_model[model]

@@ -246,10 +246,10 @@ def test_chromium_the_summary_fits_1400_px_with_the_reference_first_on_screen(sm
     assert got["docOverflow"] <= 0 and got["summaryOverflow"] <= 0, got
     assert all(right <= got["W"] and over <= 0 for _id, right, over in got["tables"]), got["tables"]
     assert got["cells"] == [], got["cells"]  # nothing spills out of its cell either
-    left, right, top, bottom = got["ref"]
+    left, right, _top, bottom = got["ref"]
     assert 0 <= left and right <= got["W"] and bottom <= got["H"], got["ref"]
-    assert "reference" == re.search(r'id="pass-matrix".*?<th class="engine">([^<]+)</th>', page.read_text(),
-                                    re.S).group(1)
+    assert re.search(r'id="pass-matrix".*?<th class="engine">([^<]+)</th>', page.read_text(),
+                     re.DOTALL).group(1) == "reference"
 
     import reports.summary
 
@@ -284,7 +284,8 @@ def test_findings_are_grouped_by_cause_with_the_notes_of_the_runs_they_concern(s
     _fail(data, "free_fall", "mujoco:rk4", "position_error_max", "rk4's quirk")
     _fail(data, "free_fall", "box2d", "position_error_max", "box2d's quirk")
     others = [e for e in data["config"]["engines"] if e != "reference"]
-    data["ladders"] = [x for x in data["ladders"] if not (x["scenario"] == "inertia_sphere" and x["engine"] in others)]
+    data["ladders"] = [x for x in data["ladders"]
+                       if not (x["scenario"] == "inertia_sphere" and x["engine"] in others)]
     data["support"]["inertia_sphere"] = {e: None if e == "reference" else "not a physics-engine model: a formula"
                                          for e in data["config"]["engines"]}
     s = summarize(data)
@@ -298,7 +299,7 @@ def test_findings_are_grouped_by_cause_with_the_notes_of_the_runs_they_concern(s
     assert [row["model"] for row in s["reference_only"]] == ["inertia"]
     assert s["reference_only"][0]["why"] == "not a physics-engine model"
     assert "inertia" not in [row["model"] for row in s["passes"]]
-    assert [c["family"] for c in s["columns"]][0] == "reference"
+    assert s["columns"][0]["family"] == "reference"
     html = render_report(data, small_report.parent / "grouped").read_text()
     assert 'id="reference-only"' in html and html.count("harmless note") >= 1  # in the model's section, folded
 

@@ -269,7 +269,8 @@ def test_child_runner_turns_bad_input_into_pbm_error():
 def test_default_run_skipped_for_cost_says_so():
     cfg = LadderConfig(dt_max=1 / 30, dt_min=1 / 30 / 2**2, repeats=1, isolate=False, default_budget_s=0.0)
     lad = run_ladder("free_fall", "reference", cfg)
-    assert lad["default"]["status"] == "skipped" and "predicted" in lad["default"]["reason"] and "more than the 0 s" in lad["default"]["reason"]
+    assert lad["default"]["status"] == "skipped"
+    assert "predicted" in lad["default"]["reason"] and "more than the 0 s" in lad["default"]["reason"]
     assert all(p["status"] == "ok" for p in lad["points"])  # the ladder itself still ran
 
 
