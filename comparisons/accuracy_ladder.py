@@ -117,8 +117,8 @@ def accuracy_fit(points: list[dict[str, Any]]) -> dict[str, Any]:
 
 def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGETS, truth_cache: str | None = None,
                         isolate: bool = True, timeout_s: float = 120.0, *, dt: float | None = None,
-                        repeats: int = 3, repeat_budget_s: float = 0.3, point_budget_s: float = 4.0,
-                        default: bool = True, warmup: bool = True) -> dict[str, Any]:
+                        repeats: int = 3, repeat_budget_s: float = 0.2, point_budget_s: float = 4.0,
+                        default: bool = True, warmup: bool = False) -> dict[str, Any]:
     """Run ``scenario`` on the error-controlled ``engine`` at each target accuracy (module docstring).
 
     ``engine`` is a registered label (``drake:rk3``; run in a child process when ``isolate``) or an
@@ -180,7 +180,7 @@ def _not_needed(points: list[dict[str, Any]], target_error: float | None) -> str
 def _points(runner: Any, common: dict[str, Any], targets: list[float], metric: str, timeout_s: float,
             point_budget_s: float, default: float | None = None,
             shared: dict[str, Any] | None = None, target_error: float | None = None,
-            warmup: bool = True) -> list[dict[str, Any]]:
+            warmup: bool = False) -> list[dict[str, Any]]:
     """Every target as a point: measured, failed, or skipped (for cost, after a timeout, or not needed:
     :func:`_not_needed`).  The point at the ``default`` accuracy is the default run itself (the same job with
     a plotted trajectory), kept in ``shared["record"]`` so it is not run twice."""

@@ -14,8 +14,9 @@ Error
 
 Cost
     Wall seconds per simulated second, ``timing.wall_s / duration`` (adapters time only the stepping,
-    so the error bookkeeping is outside the timed region): the minimum over ``repeats`` runs, after a
-    warm-up run at the ladder's first (cheapest) point.  Repeats stop early once the runs of a point have
+    so the error bookkeeping is outside the timed region): the minimum over ``repeats`` runs (each adapter
+    warms up a throwaway copy of its scene before its timed run; ``warmup`` adds a whole untimed run before the
+    ladder's first point).  Repeats stop early once the runs of a point have
     taken ``repeat_budget_s``, setup included: long runs, and runs whose scene takes long to build, are timed
     fewer times, and the point records how many.
 
@@ -75,19 +76,19 @@ class LadderConfig:
     ratio: int = 2  # dtₖ₊₁ = dtₖ / ratio
     max_steps: int = 200_000  # points needing more steps are skipped for cost
     repeats: int = 3  # timed runs per point (minimum taken)
-    repeat_budget_s: float = 0.3  # stop repeating a point once its runs (setup included) took this long, s
+    repeat_budget_s: float = 0.2  # stop repeating a point once its runs (setup included) took this long, s
     point_budget_s: float = 4.0  # skip a point whose run is predicted to cost more CPU s (predicted_run_s)
-    default_budget_s: float | None = None  # skip the run at the scenario's dt if predicted longer (quick)
+    default_budget_s: float | None = 10.0  # skip the run at the scenario's dt if predicted to cost more CPU s
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process
-    warmup: bool = True  # an untimed run before the ladder's first point (first-call costs out of its timing)
+    warmup: bool = False  # an untimed run before the ladder's first point (every engine's adapter already
+    # builds and steps a throwaway copy of its scene before each timed run: adapters.common.warm_up)
 
     @classmethod
     def quick(cls) -> LadderConfig:
-        """Every other rung of the full ladder (÷4 per point) down to 1e-4 s, one timed run per point and no
-        warm-up run (every engine's adapter warms up a throwaway copy of its scene itself)."""
+        """Every other rung of the full ladder (÷4 per point) down to 1e-4 s, one timed run per point."""
         return cls(dt_min=1e-4, ratio=4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_budget_s=1.0,
-                   default_budget_s=4.0, point_timeout_s=60.0, warmup=False)
+                   default_budget_s=4.0, point_timeout_s=60.0)
 
     def dts(self) -> list[float]:
         """dt_max, dt_max/ratio, … down to the last one ≥ dt_min (s)."""
@@ -137,9 +138,8 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
         if config.default_budget_s is not None and predicted > config.default_budget_s:
             request = sc.request()
             rec = {"scenario": sc.name, "engine": label, "dt": request.dt, "steps": request.steps,
-                   "status": "skipped", "reason": f"skipped for cost in this run: predicted {predicted:.2g} s,"
-                                                  f" more than the {config.default_budget_s:g} s it allows one run"
-                                                  " (--quick)"}
+                   "status": "skipped", "reason": f"skipped for cost in this run: predicted {predicted:.2g} CPU-s,"
+                                                  f" more than the {config.default_budget_s:g} s it allows one run"}
         else:
             warm = config.warmup and not out["points"]
             rec = runner.run({**common, "dt": None, "trajectory": "plot", "warmup": warm,
@@ -173,7 +173,7 @@ def predicted_run_s(rec: dict[str, Any], scale: float, warmup: bool = False) -> 
     return cpu * (1.0 - stepping) + cpu * stepping * scale
 
 
-def _predicted_default_s(sc: Any, points: list[dict[str, Any]], warmup: bool = True) -> float:
+def _predicted_default_s(sc: Any, points: list[dict[str, Any]], warmup: bool = False) -> float:
     """Seconds one run at the scenario's own dt should take, scaled by steps from the finest measured
     point's run (:func:`predicted_run_s`); 0 when nothing was measured."""
     measured = [p for p in points if p.get("status") == "ok" and (p.get("phases") or {}).get("engine_s")]

@@ -59,7 +59,8 @@ def sentences(q: dict[str, Any]) -> list[str]:
                f" points over {lq['max_steps']:,} steps or predicted over {fmt(lq['point_budget_s'])} CPU-s skipped"
                f" (full: {lf['max_steps']:,} steps, {fmt(lf['point_budget_s'])} s)"
                + (f"; the run at a scenario's own dt skipped where predicted over {fmt(lq['default_budget_s'])}"
-                  " CPU-s (the findings list them)" if lq.get("default_budget_s") else "") + ".")
+                  f" CPU-s (full: {fmt(lf['default_budget_s'] or float('inf'))}; the findings list them)"
+                  if lq.get("default_budget_s") else "") + ".")
     out.append(f"Accuracy ladder of the error-controlled variants: targets "
                f"{', '.join(fmt(a) for a in q['targets']['quick'])} (full: {fmt(q['targets']['full'][0])} …"
                f" {fmt(q['targets']['full'][-1])}, {len(q['targets']['full'])} targets).")
