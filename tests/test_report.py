@@ -221,6 +221,28 @@ def every_engine(results: dict) -> dict:
     return out
 
 
+def every_state(results: dict) -> dict:
+    """``every_engine(results)`` with the variants of each engine cycling through every state a summary cell
+    can show (pass, FAIL, crashed, skipped, n/a), so the folded tallies are as long as they get."""
+    out = every_engine(results)
+    index = {e: i for labels in __import__("pbm.matrix").matrix.by_family(out["config"]["engines"]).values()
+             for i, e in enumerate(labels)}
+    for lad in out["ladders"]:
+        rec, i = lad.get("default"), index[lad["engine"]] % 5
+        if not rec or i == 0:
+            continue
+        if i == 1:
+            rec["passed"] = False
+            for c in rec.get("checks", []):
+                c["passed"] = False
+        else:
+            rec["status"] = {2: "failed", 3: "skipped", 4: "unsupported"}[i]
+            rec["reason"] = "made so for the layout test"
+    for hc in out["hard_cases"]:
+        hc["survived"] = {0: True, 1: False, 2: None}[index[hc["engine"]] % 3]
+    return out
+
+
 def layout(exe: str, page: Path, profile: Path, width: int = 1400, height: int = 900) -> dict:
     """The page's layout in Chromium at width × height px (LAYOUT_JS's numbers)."""
     probe = page.with_name("layout.html")
@@ -234,12 +256,12 @@ def layout(exe: str, page: Path, profile: Path, width: int = 1400, height: int =
 
 def test_chromium_the_summary_fits_1400_px_with_the_reference_first_on_screen(small_report: Path, tmp_path: Path,
                                                                             monkeypatch):
-    """With every registered engine and variant, the summary at 1400 px has no sideways scroll (neither the
+    """With every registered engine and variant in every state, the summary at 1400 px has no sideways scroll (neither the
     page, the summary box nor any of its tables is wider than its box) and the pass matrix's reference column
     is inside the first screen; no cell's content spills out of it.  Control: the old layout, one column per
     variant, does overflow, so the measurement can see what it checks."""
     exe = chromium()
-    data = every_engine(load_results(small_report / "results.json"))
+    data = every_state(load_results(small_report / "results.json"))
     page = render_report(data, tmp_path / "wide")
     got = layout(exe, page, tmp_path / "p3")
     assert got["W"] == 1400
