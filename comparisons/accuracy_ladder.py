@@ -117,7 +117,7 @@ def accuracy_fit(points: list[dict[str, Any]]) -> dict[str, Any]:
 
 def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGETS, truth_cache: str | None = None,
                         isolate: bool = True, timeout_s: float = 120.0, *, dt: float | None = None,
-                        repeats: int = 3, repeat_budget_s: float = 0.2, point_budget_s: float = 4.0,
+                        repeats: int = 3, repeat_budget_s: float = 0.2, point_budget_s: float = 2.0,
                         default: bool = True, warmup: bool = False) -> dict[str, Any]:
     """Run ``scenario`` on the error-controlled ``engine`` at each target accuracy (module docstring).
 

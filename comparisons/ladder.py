@@ -77,7 +77,7 @@ class LadderConfig:
     max_steps: int = 200_000  # points needing more steps are skipped for cost
     repeats: int = 3  # timed runs per point (minimum taken)
     repeat_budget_s: float = 0.2  # stop repeating a point once its runs (setup included) took this long, s
-    point_budget_s: float = 4.0  # skip a point whose run is predicted to cost more CPU s (predicted_run_s)
+    point_budget_s: float = 2.0  # skip a point whose run is predicted to cost more CPU s (predicted_run_s)
     default_budget_s: float | None = 10.0  # skip the run at the scenario's dt if predicted to cost more CPU s
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process

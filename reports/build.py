@@ -40,8 +40,8 @@ SCHEMA = "pbm-report/1"
 #: bisection settings for the hard cases: stop at hi/lo ≤ ratio or after max_probes runs
 BISECT_FULL = {"ratio": 1.05, "max_probes": 12, "max_steps": 200_000}
 BISECT_QUICK = {"ratio": 1.6, "max_probes": 4, "max_steps": 20_000}
-#: a hard case's run may cost this many ladder points' budget (CPU s) before it is skipped for cost
-HARD_RUN_POINTS = 2
+#: a hard case's run predicted to cost more CPU seconds than this is skipped for cost
+HARD_RUN_BUDGET_S = 8.0
 
 
 def _bodies(sc: catalog.Scenario) -> int:
@@ -85,7 +85,7 @@ def plan(scenarios: list[catalog.Scenario], engines: list[str], support: dict[st
             if sc.hard_case is not None:
                 tasks.append((cost * 2, ("hard", sc.name, eng),
                               hard_case_task, (sc.name, eng, bisect, config.isolate, truth_cache,
-                                               config.point_timeout_s, HARD_RUN_POINTS * config.point_budget_s)))
+                                               config.point_timeout_s, HARD_RUN_BUDGET_S)))
             elif is_error_controlled(eng) and sc.time is not None:
                 # an error-controlled integrator chooses its steps: a ladder of target accuracies instead of
                 # dt, at the dt ladder's coarsest step (the output spacing and the largest step allowed)
