@@ -100,7 +100,6 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
     by_model: dict[str, list[str]] = defaultdict(list)
     for n in lecture:
         by_model[scen[n]["model"]].append(n)
-    contracted = {lad["engine"] for lad in results.get("ladders", []) if lad.get("kind") == "accuracy"}
 
     # pass matrix: lecture model × engine; the models only the reference runs are one line
     passes, reference_only = [], []
@@ -108,11 +107,12 @@ def summarize(results: dict[str, Any]) -> dict[str, Any]:
     for model in section_order(results, set(by_model)):
         row = {"model": model, "title": titles.get(model, model), "cells": {}}
         for eng in engines:
-            states = [record_state(idx["default"].get((n, eng))) for n in by_model[model]]
+            recs = [idx["default"].get((n, eng)) for n in by_model[model]]
+            states = [record_state(r) for r in recs]
             ran = [s for s in states if s not in ("n/a", "skip")]
             row["cells"][eng] = {"state": _aggregate(states), "passed": sum(s == "pass" for s in ran),
                                  "ran": len(ran), "of": len(states), "skipped": states.count("skip"),
-                                 "contract": eng in contracted}
+                                 "contract": any(r and r.get("contract") for r in recs)}
         others = [e for e in engines if e != REFERENCE]
         if others and all(row["cells"][e]["state"] == "n/a" for e in others):
             row["why"] = _common_reason([(results["support"].get(n) or {}).get(e) for n in by_model[model]
