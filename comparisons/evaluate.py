@@ -7,8 +7,9 @@ number, NaN where the implementation did not give what a metric needs), ``checks
 passed, why) and ``passed``.  Each model's metrics, with their units, are listed in its spec
 (``pbm list --models``).
 
-Misses fail loudly: a truth without tolerances, or a tolerance on a metric its model does not compute,
-is a :class:`~pbm.errors.ModelError`, never a silent pass.
+Misses fail loudly: a truth without tolerances, a metric the truth leaves unbounded without the metric
+saying why (:attr:`pbm.model.Metric.informational`), or a tolerance on a metric its model does not
+compute, is a :class:`~pbm.errors.ModelError`, never a silent pass.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 
 from pbm import registry
 from pbm.errors import ModelError
-from pbm.model import Truth
+from pbm.model import Truth, source_of, unchecked
 from pbm.protocol import Request, Result, to_jsonable
 
 
@@ -35,6 +36,11 @@ def evaluate(truth_name: str, request: Request, result: Result, truth: Truth | N
     metrics = spec.compute_metrics(request, values, result.trajectory, truth)
     if not truth.tolerances:
         raise ModelError(f"model {spec.name}: truth {truth_name} gives no tolerance, so nothing would be checked")
+    loose = unchecked(spec, truth)
+    if loose:
+        raise ModelError(f"{source_of(spec)}: model {spec.name}: truth {truth_name} bounds no {', '.join(loose)},"
+                         f" and the metric does not say why it is not checked: add a Tolerance for it to the"
+                         f" truth, or informational=\"why it is shown, not checked\" to Metric({loose[0]!r}, …)")
     checks = []
     for name, tol in truth.tolerances.items():
         if name not in metrics:

@@ -36,17 +36,22 @@ def cli() -> None:
 @click.option("--json", "as_json", is_flag=True, help="machine-readable output")
 @click.option("--matrix/--no-matrix", default=True, help="show which engines run each scenario")
 def list_cmd(as_json: bool, matrix: bool) -> None:
-    """Scenarios, what each checks, and the scenario × engine matrix."""
+    """Scenarios, what each checks, and the scenario × engine matrix; broken scenario files and models
+    (left out, the rest working) with the reason."""
+    from . import registry
     from .matrix import support_matrix
 
     scenarios = catalog.catalog()
     cells = support_matrix(scenarios.values()) if matrix else {}
+    broken = [{"name": name, "status": "broken", "reason": why} for name, why in catalog.broken().items()]
+    broken += [{"name": None, "model": name, "status": "broken", "reason": why}
+               for name, why in registry.broken_models().items()]
     if as_json:
-        out = [{"name": s.name, "model": s.model, "lecture": s.lecture, "checks": s.checks, "truth": s.truth,
-                "parameters": {k: {"value": p.value, "unit": p.unit, "doc": p.doc}
-                               for k, p in s.params.items() if not p.hidden},
+        out = [{"name": s.name, "status": "ok", "model": s.model, "lecture": s.lecture, "checks": s.checks,
+                "truth": s.truth, "parameters": {k: {"value": p.value, "unit": p.unit, "doc": p.doc}
+                                                 for k, p in s.params.items() if not p.hidden},
                 "engines": cells.get(s.name, {})} for s in scenarios.values()]
-        click.echo(json.dumps(out, indent=2))
+        click.echo(json.dumps(out + broken, indent=2))
         return
     from rich.console import Console
     from rich.table import Table
@@ -59,6 +64,13 @@ def list_cmd(as_json: bool, matrix: bool) -> None:
     for s in scenarios.values():
         table.add_row(s.name, s.lecture.split()[0], s.checks)
     con.print(table)
+    if broken:
+        left_out = Table(title="broken, left out (the rest works)", title_style="bold red")
+        left_out.add_column("scenario or model", style="bold red", no_wrap=True)
+        left_out.add_column("why, and what to do")
+        for b in broken:
+            left_out.add_row(b["name"] or f"model {b['model']}", b["reason"])
+        con.print(left_out)
     if not cells:
         return
     engines = list(next(iter(cells.values())))

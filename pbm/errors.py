@@ -26,3 +26,32 @@ class UnknownNameError(PbmError):
 
 class ModelError(PbmError):
     """A model spec breaks the rules of :mod:`pbm.model` (a plugin's mistake, reported in one line)."""
+
+
+def origin(exc: BaseException) -> str:
+    """``file:line`` where ``exc`` arose in the code of this project or of a plugin: the innermost frame of
+    its traceback outside the Python installation (the standard library and installed packages), or the
+    innermost frame where there is none; a SyntaxError's own file and line.  Paths below the working
+    folder are given relative to it."""
+    import sysconfig
+    import traceback
+    from pathlib import Path
+
+    def shown(path: str, line: int | None) -> str:
+        p = Path(path)
+        try:
+            p = p.resolve().relative_to(Path.cwd().resolve())
+        except (ValueError, OSError):
+            pass
+        return f"{p}:{line}"
+
+    if isinstance(exc, SyntaxError) and exc.filename:
+        return shown(exc.filename, exc.lineno)
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return "?"
+    installed = tuple(str(Path(sysconfig.get_paths()[k]).resolve()) for k in ("stdlib", "purelib", "platlib"))
+    own = [f for f in frames if not str(Path(f.filename).resolve()).startswith(installed)
+           and not f.filename.startswith("<")]
+    f = (own or frames)[-1]
+    return shown(f.filename, f.lineno)

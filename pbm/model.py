@@ -21,24 +21,35 @@ Rules for writing a model
 5. Register each analytic truth in :attr:`~ModelSpec.truths` (name → function of the request returning a
    :class:`Truth` with values, series at the sample times and tolerances with their reasons).
    :meth:`~ModelSpec.why_not` says when a truth's assumptions do not hold for a request;
-   :meth:`~ModelSpec.truth` then uses the model's general truth.  A truth never imports the reference.
+   :meth:`~ModelSpec.truth` then uses the model's general truth.  A truth never imports the reference, and
+   each names the independent computation it is checked against (:attr:`~ModelSpec.truth_checks`, a
+   :class:`TruthCheck`: a closed form against a tight ODE solution or high-precision arithmetic, in a test).
 6. Declare the metrics (:class:`Metric`, with units) and the primary one for sweeps
-   (:attr:`~ModelSpec.primary`).  A model without metrics, a tolerance on a metric the model does not
-   compute, or a result missing an output is an error, never a pass.
+   (:attr:`~ModelSpec.primary`).  Every metric is bounded by the truth (a :class:`Tolerance`) or says why
+   it is shown and not checked (:attr:`Metric.informational`).  A bound bites: the lecture scheme's own
+   error at a scenario's step uses at least :attr:`Tolerance.reach` of it, except for the rounding
+   allowance it declares (:attr:`Tolerance.ulps` of :attr:`Tolerance.scale`).  A model without metrics, a
+   metric neither bounded nor informational, a tolerance on a metric the model does not compute, or a
+   result missing an output is an error, never a pass.
 7. Say how the report plots it (:attr:`~ModelSpec.plot`), which lecture schemes a faithful
    implementation may use (:attr:`~ModelSpec.schemes`; :attr:`~ModelSpec.course_floats` names the
    parameters the course's own classes keep in single precision), which classic mistakes grading can recognise
    (:attr:`~ModelSpec.mistakes`), which constants it can read back from an answer
-   (:meth:`~ModelSpec.constants`) and what the protocol document says about it (:attr:`~ModelSpec.doc`,
-   :attr:`~ModelSpec.example`).
+   (:meth:`~ModelSpec.constants`) and what the protocol document says about it (:attr:`~ModelSpec.doc`
+   and :attr:`~ModelSpec.example`, both required).
 8. Hard-case criteria that only make sense for this model go in :attr:`~ModelSpec.hard_cases`.
-9. Name no other model: a model is added by its spec, its reference, a scenario and its test.
+9. Name no other model: a model is added by its spec, its reference, a scenario and its test
+   (docs/architecture.md, "Adding a model"; tests/test_new_model.py adds one from a template).
+
+:func:`problems` checks a spec against these rules at registration; tests/test_bounds.py checks its bounds
+and truths on every scenario of the catalog.
 
 Units are SI throughout; every unit is spelled out in the spec.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -79,12 +90,43 @@ class Shape:
     doc: str
 
 
+EPS = float(np.finfo(float).eps)  # 2⁻⁵², the unit in the last place of 1.0 in double precision
+
+#: the least part of a bound the lecture scheme's own error uses at a scenario's step unless the bound says
+#: otherwise: a bound derived as 1.25 × the scheme's leading error (+ rounding) is reached at 0.8 of it, an
+#: exact one at 1; half leaves room for the O(dt) remainder and for the samples missing the worst time
+REACH = 0.5
+
+
 @dataclass(frozen=True)
 class Tolerance:
-    """A pass criterion ``metric ≤ bound``, and why the bound is what it is."""
+    """A pass criterion ``metric ≤ bound``, why the bound is what it is, and what makes it bite.
+
+    A bound is a rounding allowance — ``ulps`` units in the last place of ``scale`` (in the metric's unit:
+    1 for a relative metric, ``1/EPS`` for a metric counted in ulps), :attr:`rounding` — plus what the
+    lecture scheme's own error may be.  That second part must be used: at a scenario's step the scheme's
+    error reaches at least ``reach`` of the bound (:data:`REACH` unless the bound says otherwise and why).
+    A bound that is all rounding (``ulps`` and ``scale`` account for it) is exact but for rounding, and the
+    scheme may be exact.  tests/test_bounds.py holds every bound of every model to this.
+    """
 
     bound: float
     why: str
+    ulps: float = 0.0
+    scale: float = 1.0
+    reach: float = REACH
+
+    @property
+    def rounding(self) -> float:
+        """The rounding allowance inside the bound, ulps·ε·scale (the metric's unit)."""
+        return self.ulps * EPS * self.scale
+
+    @classmethod
+    def of_rounding(cls, rounding: float, scale: float, why: str, method: float = 0.0,
+                    reach: float = REACH) -> Tolerance:
+        """``method + rounding``, with the rounding allowance stated as ulps of ``scale``."""
+        scale = max(float(scale), np.finfo(float).tiny)
+        return cls(method + rounding, why, ulps=rounding / (EPS * scale), scale=scale, reach=reach)
 
 
 @dataclass
@@ -130,6 +172,22 @@ class Metric:
     value_keys: tuple[str, ...] = ()
     mode: str = "abs"
     series: str | None = None
+    #: why a truth may leave this metric unbounded (shown in the record, never checked): "" means every
+    #: truth of the model must bound it
+    informational: str = ""
+
+
+@dataclass(frozen=True)
+class TruthCheck:
+    """The independent computation a truth is checked against, and the test that does it.
+
+    ``test`` is a pytest node ``path::function``, the path relative to the folder that holds the spec's
+    module or one above it (``tests/test_truths.py::test_bounce_truth_against_an_event_driven_simulation``
+    for ``models/bouncing_ball.py``).
+    """
+
+    test: str
+    against: str  # "an event-driven integration of the flight, v ← −e·v at each impact"
 
 
 @dataclass(frozen=True)
@@ -233,12 +291,15 @@ class ModelSpec:
     name: ClassVar[str]
     title: ClassVar[str]  # the report's section title
     lecture: ClassVar[str]  # "1.3"
+    doc: ClassVar[str]  # the model's section of docs/protocol.md (Markdown, a "### `name` — …" heading)
+    example: ClassVar[DocExample]  # the protocol document's worked example
     time_stepped: ClassVar[bool] = False  # requests carry dt and steps; results a trajectory if declared
     order: ClassVar[float] = 100.0  # position among the report's sections (the slides' order)
     params: ClassVar[dict[str, ParamSpec]] = {}
     values: ClassVar[dict[str, Shape]] = {}
     trajectory: ClassVar[dict[str, Shape]] = {}
     truths: ClassVar[dict[str, TruthFn]] = {}
+    truth_checks: ClassVar[dict[str, TruthCheck]] = {}  # truth → its independent check (rule 5)
     general_truth: ClassVar[str | None] = None  # used where another truth's assumptions fail
     metrics: ClassVar[tuple[Metric, ...]] = ()
     primary: ClassVar[tuple[str, float] | None] = None  # (metric, target error for cost at error)
@@ -253,8 +314,6 @@ class ModelSpec:
     mistakes: ClassVar[tuple[Mistake, ...]] = ()
     hard_cases: ClassVar[dict[str, HardCaseFn]] = {}
     engine_note: ClassVar[str | None] = None  # why a physics engine does not simulate it, if it does not
-    doc: ClassVar[str] = ""  # the model's section of docs/protocol.md (Markdown)
-    example: ClassVar[DocExample | None] = None
     cost_weight: ClassVar[float] = 1.0  # relative cost per step, for scheduling the report's tasks
     scenario_dir: ClassVar[Path | None] = None  # where a plugin keeps its scenario files
 
@@ -339,33 +398,73 @@ class ModelSpec:
         return f"<model {self.name}>"
 
 
+def source_of(obj: Any) -> str:
+    """Where ``obj`` (a spec, its class or a function) is written: a path relative to the working folder
+    where it lies below it, else absolute; ``"?"`` if unknown."""
+    target = obj if isinstance(obj, type) or callable(obj) and not isinstance(obj, ModelSpec) else type(obj)
+    try:
+        path = Path(inspect.getsourcefile(target) or "?")
+    except TypeError:
+        return "?"
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def problems(spec: ModelSpec) -> list[str]:
-    """What is wrong with a spec as declared (empty when it is fit to register)."""
-    out = []
+    """What is wrong with a spec as declared (empty when it is fit to register): each a line that names
+    the spec's file, what is wrong and what to add."""
+    where = source_of(spec)
     name = getattr(spec, "name", None)
     if not isinstance(name, str) or not name.isidentifier():
-        return [f"{type(spec).__name__}: name must be an identifier, got {name!r}"]
-    for attr in ("title", "lecture"):
+        return [f"{where}: {type(spec).__name__}.name must be an identifier, got {name!r}: add name = \"my_model\""]
+    out = []
+
+    def bad(what: str) -> None:
+        out.append(f"{where}: model {name}: {what}")
+
+    for attr, hint in (("title", 'title = "the report\'s section title"'), ("lecture", 'lecture = "1.3"')):
         if not isinstance(getattr(spec, attr, None), str):
-            out.append(f"model {name}: {attr} is missing")
+            bad(f"{attr} is missing: add {hint}")
+    doc = getattr(spec, "doc", None)
+    if not isinstance(doc, str) or not doc.startswith(f"### `{name}`"):
+        bad(f"doc is missing or does not begin with its heading: add doc = \"\"\"### `{name}` — what it is"
+            f" (§…)\\n\\nparams: …\\n\\nvalues: …\\n\"\"\", the model's section of docs/protocol.md")
+    if not isinstance(getattr(spec, "example", None), DocExample):
+        bad("example is missing: add example = DocExample(\"<one of its scenarios>\", dt, duration), the"
+            " worked example of docs/protocol.md (a few steps)")
     if not spec.values:
-        out.append(f"model {name} declares no outputs (values)")
+        bad("declares no outputs: add values = {\"final_x\": Shape((), \"m\", \"x after the last step\")}")
     if not spec.metrics:
-        out.append(f"model {name} declares no metrics: nothing could be checked")
+        bad("declares no metrics, so nothing could be checked: add metrics = (Metric(...),)")
     if not spec.truths:
-        out.append(f"model {name} registers no truth")
+        bad("registers no truth: add truths = {\"my_truth\": a function of the request returning a Truth}")
     names = [m.name for m in spec.metrics]
     if len(set(names)) != len(names):
-        out.append(f"model {name} declares a metric twice")
+        bad(f"declares a metric twice ({', '.join(sorted({n for n in names if names.count(n) > 1}))})")
+    for m in spec.metrics:
+        if not isinstance(m.informational, str):
+            bad(f"metric {m.name}: informational must be the reason it is not checked (a string)")
     if spec.primary is not None and spec.primary[0] not in names:
-        out.append(f"model {name}: primary metric {spec.primary[0]!r} is not one of its metrics")
+        bad(f"primary metric {spec.primary[0]!r} is not one of its metrics ({', '.join(names)})")
     if spec.general_truth is not None and spec.general_truth not in spec.truths:
-        out.append(f"model {name}: general truth {spec.general_truth!r} is not registered")
+        bad(f"general truth {spec.general_truth!r} is not registered (truths: {', '.join(spec.truths)})")
+    for t in spec.truth_checks:
+        if t not in spec.truths:
+            bad(f"truth_checks names {t!r}, which is not one of its truths ({', '.join(spec.truths)})")
+    if not spec.time_stepped and (spec.trajectory or spec.primary is not None):
+        bad("declares a trajectory or a primary metric but not time_stepped: add time_stepped = True")
     keys = set(spec.values) | set(spec.trajectory)
     for k in (*spec.fidelity[0], *spec.fidelity[1]):
         if k not in keys:
-            out.append(f"model {name}: fidelity key {k!r} is not an output")
+            bad(f"fidelity key {k!r} is not an output")
     for k in spec.course_floats:
         if k not in spec.params:
-            out.append(f"model {name}: course_floats names {k!r}, which is not a parameter")
+            bad(f"course_floats names {k!r}, which is not a parameter")
     return out
+
+
+def unchecked(spec: ModelSpec, truth: Truth) -> list[str]:
+    """The spec's metrics that ``truth`` leaves unbounded without the metric saying why (rule 6)."""
+    return [m.name for m in spec.metrics if m.name not in truth.tolerances and not m.informational]

@@ -9,6 +9,7 @@ field with pydantic and reports the first problem as one line that names the fil
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from functools import cache
@@ -20,10 +21,19 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from . import registry
 from .errors import PbmError, ScenarioError, UnknownNameError
-from .model import ModelSpec, ParamSpec
+from .model import ModelSpec, ParamSpec, source_of
 from .protocol import Request
 
 ParamValue = float | int | bool | str | list[Any] | dict[str, Any]
+
+
+class FieldProblem(ValueError):
+    """A problem of one field of a scenario file: ``field`` (dotted, ``params.mass``) and what is wrong
+    and what to do; :func:`load_file` adds the file and the line."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field, self.message = field, message
 
 
 class Param(BaseModel):
@@ -109,38 +119,54 @@ class Scenario(BaseModel):
 
     @model_validator(mode="after")
     def _fits_its_model(self) -> Scenario:
-        """The model exists; the truth is one of its; every parameter is the model's, in its range."""
+        """The model exists; the truth is one of its; every parameter is the model's, in its range.  Each
+        problem names its field and what to do (:class:`FieldProblem`)."""
         specs = registry.models()
         if self.model not in specs:
-            raise ValueError(f"unknown model {self.model!r} (models: {', '.join(specs)})")
+            broken = registry.broken_models().get(self.model)
+            if broken:
+                raise FieldProblem("model", f"model {self.model} is broken, so this scenario cannot load: {broken}")
+            raise FieldProblem("model", f"{self.model!r} is not a registered model: name one of"
+                                        f" {', '.join(specs)} (`pbm list --json` shows each scenario's)")
         spec = specs[self.model]
+        source = source_of(spec)
         if self.truth not in spec.truths:
-            raise ValueError(f"model {self.model} has no truth {self.truth!r} (truths: {', '.join(spec.truths)})")
+            raise FieldProblem("truth", f"model {self.model} has no truth {self.truth!r}: name one of"
+                                        f" {', '.join(spec.truths)}")
         if self.primary_metric is not None and spec.metric(self.primary_metric) is None:
-            raise ValueError(f"model {self.model} has no metric {self.primary_metric!r}")
+            raise FieldProblem("primary_metric", f"model {self.model} has no metric {self.primary_metric!r}: name"
+                                                 f" one of {', '.join(m.name for m in spec.metrics)}, or leave it out")
         for key, param in self.params.items():
             declared = spec.params.get(key)
             if declared is None:
-                raise ValueError(f"params.{key}: model {self.model} has no parameter {key!r}"
-                                 f" (parameters: {', '.join(spec.params)})")
+                raise FieldProblem(f"params.{key}", f"model {self.model} has no parameter {key!r}: remove it, or"
+                                                    f" name one of {', '.join(spec.params)}")
             if param.unit is not None and param.unit != declared.unit:
-                raise ValueError(f"params.{key}: unit {param.unit!r} is not the model's {declared.unit!r}")
+                raise FieldProblem(f"params.{key}", f"unit {param.unit!r} is not the model's {declared.unit!r}:"
+                                                    f" write unit = {declared.unit!r}, or leave the unit out")
             param.unit, param.doc = declared.unit, param.doc or declared.doc
             param.hidden = param.hidden or declared.hidden
             if param.choices is None and declared.choices is not None:
                 param.choices = list(declared.choices)
-            check_param_value(f"params.{key}", declared, param.value)
+            try:
+                check_param_value(f"params.{key}", declared, param.value)
+            except ValueError as exc:
+                raise FieldProblem(f"params.{key}", str(exc).removeprefix(f"params.{key} ")) from None
         missing = [k for k, p in spec.params.items() if p.required and k not in self.params]
         if missing:
-            raise ValueError(f"params: model {self.model} needs {', '.join(missing)}")
+            raise FieldProblem("params", f"model {self.model} needs {', '.join(missing)}: add"
+                                         f" {missing[0]} = {{ value = … }} under [params]")
         if spec.time_stepped and self.time is None:
-            raise ValueError(f"time: model {self.model} is time-stepped, the scenario needs a [time] table")
+            raise FieldProblem("time", f"model {self.model} is time-stepped, so the scenario needs a [time] table:"
+                                       " add [time] with duration = … and dt = … (s)")
         if not spec.time_stepped and self.time is not None:
-            raise ValueError(f"time: model {self.model} is not time-stepped, the scenario takes no [time] table")
+            raise FieldProblem("time", f"model {self.model} is not time-stepped ({source} does not set"
+                                       " time_stepped = True), so its scenarios take no [time] table: remove the"
+                                       f" table, or, if the model steps in time, add time_stepped = True to {source}")
         try:
             spec.validate(self.defaults())
         except ValueError as exc:
-            raise ValueError(f"params: {exc}") from None
+            raise FieldProblem("params", f"{exc} (the model's validate, {source})") from None
         return self
 
     @property
@@ -295,39 +321,115 @@ def catalog_dir() -> Path:
     return Path(str(resources.files("scenarios")))
 
 
+def _line_of(text: str, field: tuple[str, ...]) -> int | None:
+    """The line (1-based) of the TOML text that sets ``field`` (``("time", "dt")``, ``("params", "mass")``,
+    ``("title",)``), or of its table; None where it is not written (a missing field)."""
+    for n in range(len(field), 0, -1):
+        table, key = ".".join(field[: n - 1]), field[n - 1]
+        current = ""
+        for i, raw in enumerate(text.splitlines(), 1):
+            line = raw.strip()
+            if line.startswith("["):
+                current = line.strip("[] ")
+                if current == ".".join(field[:n]):
+                    return i
+            elif current == table and re.match(rf"""["']?{re.escape(key)}["']?\s*=""", line):
+                return i
+    return None
+
+
+_FIELD_HINTS = {
+    "missing": "is missing: add {field} = …",
+    "extra_forbidden": "is not a field of a scenario: remove it or correct its name ({fields})",
+}
+
+
+def _describe(err: dict[str, Any], text: str, fields: str) -> tuple[tuple[str, ...], str]:
+    """(field, what is wrong and what to do) of one pydantic error."""
+    error = (err.get("ctx") or {}).get("error")
+    if isinstance(error, FieldProblem):
+        return tuple(error.field.split(".")), error.message
+    loc = tuple(str(p) for p in err["loc"])
+    field = ".".join(loc)
+    kind = err["type"]
+    if kind in _FIELD_HINTS:
+        return loc, _FIELD_HINTS[kind].format(field=field, fields=fields)
+    msg = err["msg"].removeprefix("Value error, ")
+    got = err.get("input")
+    return loc, f"{msg[0].lower()}{msg[1:]}, got {got!r}" if not isinstance(got, dict) else msg
+
+
 def load_file(path: str | Path) -> Scenario:
-    """Load and validate one scenario file; errors name the file and the field."""
+    """Load and validate one scenario file: an error names the file, the line and the field, and what to do."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ScenarioError(f"{path.name}: no such scenario file") from None
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path.name}: cannot be read: {exc}") from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path.name}: not valid TOML: {exc}") from None
+        raise ScenarioError(f"{path.name}: not valid TOML: {exc}: correct the TOML syntax there") from None
     try:
         scenario = Scenario.model_validate({**data, "path": str(path)})
     except ValidationError as exc:
-        err = exc.errors()[0]
-        field = ".".join(str(p) for p in err["loc"]) or "(top level)"
-        msg = err["msg"].removeprefix("Value error, ")
-        raise ScenarioError(f"{path.name}: field {field}: {msg}") from None
+        fields = ", ".join(f for f in Scenario.model_fields if f != "path")
+        loc, what = _describe(exc.errors()[0], text, fields)
+        line = _line_of(text, loc)
+        at = f" line {line}" if line else ""
+        raise ScenarioError(f"{path.name}{at}: {'.'.join(loc)} {what}" if what.startswith(("is ", "must "))
+                            else f"{path.name}{at}: {'.'.join(loc)}: {what}") from None
     if scenario.name != path.stem:
-        raise ScenarioError(f"{path.name}: field name: {scenario.name!r} does not match the file name")
+        line = _line_of(text, ("name",))
+        raise ScenarioError(f"{path.name} line {line}: name {scenario.name!r} does not match the file name:"
+                            f" write name = \"{path.stem}\", or rename the file {scenario.name}.toml")
     return scenario
 
 
-@cache
-def catalog() -> dict[str, Scenario]:
-    """Every scenario in the catalog (``scenarios/`` and each model plugin's ``scenario_dir``), by name."""
+def _load_catalog() -> tuple[dict[str, Scenario], dict[str, str]]:
     dirs = [catalog_dir(), *(Path(s.scenario_dir) for s in registry.models().values() if s.scenario_dir)]
     files = sorted((f for d in dirs for f in d.glob("*.toml")), key=lambda f: f.name)
     out: dict[str, Scenario] = {}
+    broken: dict[str, str] = {}
+    where: dict[str, Path] = {}
     for f in files:
-        sc = load_file(f)
+        if f.stem in broken:
+            continue
+        try:
+            sc = load_file(f)
+        except PbmError as exc:
+            broken[f.stem] = str(exc)
+            out.pop(f.stem, None)
+            continue
         if sc.name in out:
-            raise PbmError(f"two scenario files are called {f.name}")
-        out[sc.name] = sc
-    return out
+            broken[sc.name] = (f"two scenario files are called {f.name} ({where[sc.name]} and {f}):"
+                               " rename one")
+            del out[sc.name]
+            continue
+        out[sc.name], where[sc.name] = sc, f
+    return out, broken
+
+
+@cache
+def _catalog() -> tuple[dict[str, Scenario], dict[str, str]]:
+    return _load_catalog()
+
+
+def catalog() -> dict[str, Scenario]:
+    """Every scenario in the catalog (``scenarios/`` and each model plugin's ``scenario_dir``) that loads,
+    by name.  A file that does not load is left out and reported by :func:`broken` (and ``pbm list``): the
+    rest keep working."""
+    return _catalog()[0]
+
+
+def broken() -> dict[str, str]:
+    """Scenario files left out of :func:`catalog`: name (the file's stem) → the one-line error."""
+    return dict(_catalog()[1])
+
+
+catalog.cache_clear = _catalog.cache_clear  # type: ignore[attr-defined]  # as when catalog() was cached
 
 
 def get(name: str) -> Scenario:
@@ -335,6 +437,8 @@ def get(name: str) -> Scenario:
     if name.endswith(".toml"):
         return load_file(name)
     scenarios = catalog()
+    if name in broken():
+        raise ScenarioError(broken()[name])
     if name not in scenarios:
         import difflib
 

@@ -2,22 +2,29 @@
 with the models of this package, exactly as the slides compute them.
 
 The lecture's models have a ``run_<model>`` method here; a model added later is answered by the function
-its module registers with :func:`reference_impl.answers` (every module of the package is imported the
-first time the engine is asked for a model it has no method for).
+its module registers with :func:`reference_impl.answers` (every module of the package, and every module a
+plugin registers in the ``pbm.reference`` entry-point group, is imported the first time the engine is
+asked for a model it has no method for).  Each method or function says which variants (other schemes of
+the slides) it computes; any other variant is refused for that model, never answered under its label.
 """
 
 from __future__ import annotations
 
 import importlib
 import pkgutil
-from functools import cache
+from collections.abc import Callable
+from functools import cache, partial
+from importlib.metadata import entry_points
+from types import MethodType
 
 import numpy as np
 
 from pbm import __version__
+from pbm.errors import origin
+from pbm.model import source_of
 from pbm.protocol import Implementation, Request, Result, StepTimer
 
-from . import ANSWERS, dilation, inertia, kinematics, light_clock, mass, newton, stopwatch
+from . import ANSWERS, GROUP, dilation, inertia, kinematics, light_clock, mass, newton, stopwatch
 from .particles import ParticleSystem
 from .rigid2d import Hovercraft, thrusters_from, thrusters_on_at
 from .rigid3d import RigidBody3D, quaternion_from_matrix
@@ -40,22 +47,41 @@ class _SystemSimulator(Simulator):
         self.system.step(dt)
 
 
+def computes(*variants: str) -> Callable[[Callable], Callable]:
+    """Mark a ``run_<model>`` method with the variants (other schemes) it computes besides its plain one."""
+    def mark(fn: Callable) -> Callable:
+        fn.variants = frozenset(variants)  # type: ignore[attr-defined]
+        return fn
+
+    return mark
+
+
 @cache
-def _registered() -> dict:
-    """Every module of the package imported once, so each @answers function is in ANSWERS."""
+def _registered() -> dict[str, str]:
+    """Import every module of the package and every module registered in ``pbm.reference`` once, so each
+    @answers function is in ANSWERS; returns the modules that failed to import (name → why, file and line)."""
     import reference_impl
 
-    for info in pkgutil.iter_modules(reference_impl.__path__):
-        importlib.import_module(f"reference_impl.{info.name}")
-    return ANSWERS
+    loaders = {f"reference_impl.{info.name}": partial(importlib.import_module, f"reference_impl.{info.name}")
+               for info in pkgutil.iter_modules(reference_impl.__path__)}
+    loaders.update({f"{GROUP} entry {ep.name} ({ep.value})": ep.load for ep in entry_points(group=GROUP)})
+    failed = {}
+    for name, load in loaders.items():
+        try:
+            load()
+        except Exception as exc:  # noqa: BLE001 - one broken module never takes the other models down
+            failed[name] = f"{type(exc).__name__}: {exc} (at {origin(exc)})"
+    return failed
 
 
 class ReferenceEngine(Implementation):
     """The slides' models.  Where the slides present two schemes for a model, the plain name computes the
     one the slides use for it — semi-implicit Euler for a particle (§1.3), the kinematic closed form for
     the explosion (§1.2, ``CParticle::simulate``) — and a variant computes the other, so grading can accept
-    either: ``reference:kinematic`` (the closed form for every particle model) and
-    ``reference:semi_implicit`` (stepped).  The variants are not engines of their own in the report."""
+    either: ``reference:kinematic`` (the closed form, for the particle and the explosion) and
+    ``reference:semi_implicit`` (stepped, for the particle models and the rigid bodies).  Each method says
+    which variants it computes (:func:`computes`); any other is refused for its model, never answered under
+    its label.  The variants are not engines of their own in the report."""
 
     name = "reference"
     VARIANTS = ["kinematic", "semi_implicit"]
@@ -64,16 +90,35 @@ class ReferenceEngine(Implementation):
     def version(self) -> str:
         return f"pbm-harness {__version__} (numpy {np.__version__})"
 
+    def _answer(self, model: str) -> Callable | None:
+        """The method or @answers function that computes ``model`` (None if there is none)."""
+        method = getattr(self, f"run_{model}", None)
+        if method is None:
+            _registered()
+            fn = ANSWERS.get(model)
+            return None if fn is None else MethodType(fn, self)
+        return method
+
     def supports(self, model: str, scenario: str | None = None) -> str | None:
-        if getattr(self, f"run_{model}", None) is not None or model in _registered():
-            return None
-        return f"{self.label} does not implement the {model} model"
+        answer = self._answer(model)
+        if answer is None:
+            failed = "; ".join(f"{m} failed to import: {why}" for m, why in _registered().items())
+            return (f"{self.label} does not implement the {model} model: add a function decorated"
+                    f' @reference_impl.answers("{model}") in reference_impl/{model}.py (a plugin: in a module'
+                    f" it registers in the {GROUP} entry-point group)" + (f" ({failed})" if failed else ""))
+        declared = getattr(answer, "variants", frozenset())
+        if self.variant is not None and self.variant not in declared:
+            others = ", ".join(f"{self.name}:{v}" for v in sorted(declared)) or "none"
+            return (f"{self.label}: the reference has no {self.variant} scheme of the {model} model (its variants"
+                    f" for it: {others}; {source_of(answer)}): run it as {self.name}, or compute that scheme"
+                    " and declare it there")
+        return None
 
     def run(self, request: Request) -> Result:
-        method = getattr(self, f"run_{request.model}", None)
-        if method is None and request.model in _registered():
-            return ANSWERS[request.model](request)
-        return super().run(request)
+        why = self.supports(request.model, request.scenario)
+        if why is not None:
+            return super().run(request)  # raises Unsupported with the reason
+        return self._answer(request.model)(request)
 
     # -- particles --------------------------------------------------------------------------
     def _run_system(self, request: Request, system: ParticleSystem) -> tuple[dict, float]:
@@ -110,6 +155,7 @@ class ReferenceEngine(Implementation):
             x, v = kinematics.position(T, x0, v0, g), kinematics.velocity(T, v0, g)
         return {"t": ts.tolist(), "position": xs, "velocity": vs}, x, v, timer.wall_s
 
+    @computes("kinematic", "semi_implicit")
     def run_particle(self, request: Request) -> Result:
         p = request.params
         if self.variant == "kinematic":
@@ -121,6 +167,7 @@ class ReferenceEngine(Implementation):
         values = {"final_position": system.x[0].tolist(), "final_velocity": system.v[0].tolist()}
         return self.result(request, values, trajectory=traj, wall_s=wall, steps=request.steps)
 
+    @computes("kinematic", "semi_implicit")
     def run_particle_system(self, request: Request) -> Result:
         p = request.params
         v0 = np.asarray(p["initial_velocities"], dtype=float)
@@ -138,6 +185,7 @@ class ReferenceEngine(Implementation):
                   "final_positions": system.x.tolist()}
         return self.result(request, values, wall_s=timer.wall_s, steps=request.steps)
 
+    @computes("semi_implicit")
     def run_bouncing_ball(self, request: Request) -> Result:
         """The slides' bounce; apex = highest y between two impacts, found at every step.  A flip of vy
         is an impact unless the ball was lying on the ground when the step began (y ≤ 0, vy = 0): with
@@ -171,6 +219,7 @@ class ReferenceEngine(Implementation):
                            wall_s=timer.wall_s, steps=request.steps)
 
     # -- rigid bodies ------------------------------------------------------------------------
+    @computes("semi_implicit")
     def run_rigid_body_2d(self, request: Request) -> Result:
         p = request.params
         craft = Hovercraft(mass=p["mass"], inertia=p["inertia"], x=p["x0"], v=p["v0"],
@@ -196,6 +245,7 @@ class ReferenceEngine(Implementation):
                   "final_angle": craft.angle, "final_angular_velocity": craft.omega}
         return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
 
+    @computes("semi_implicit")
     def run_rigid_body_3d(self, request: Request) -> Result:
         p = request.params
         body = RigidBody3D(p["inertia_diagonal"], p["omega0"])
