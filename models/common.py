@@ -54,10 +54,16 @@ def final_error(quantity: str, unit: str, symbol: str) -> Metric:
                   lambda i: vec_err(i.values.get(key), i.truth.values.get(key)), value_keys=(key,))
 
 
-def series_error(quantity: str, unit: str, symbol: str) -> Metric:
+def series_error(quantity: str, unit: str, symbol: str, informational: str = "") -> Metric:
     """``{quantity}_error_max``: the largest |trajectory.{quantity} − the truth's series| over the samples."""
     return Metric(f"{quantity}_error_max", unit, f"max over the samples of |{symbol} − {symbol}_true|",
-                  lambda i: series_err(i.trajectory, i.truth.series, quantity), series=quantity)
+                  lambda i: series_err(i.trajectory, i.truth.series, quantity), series=quantity,
+                  informational=informational)
+
+
+#: the reason a series' largest error is shown and not checked, where the truth bounds its final value
+SAMPLES_JUDGED_ONE_BY_ONE = ("shown for the sweeps and the feedback plot, where each sample is judged against its"
+                             " own time's bound (the truth's sample_bounds); the final value is the check")
 
 
 def list_err(a: Any, b: Any, relative: bool = False) -> float:
@@ -81,10 +87,11 @@ def params_key(params: dict) -> str:
 
 def first_order_tolerance(e1_norm: float, dt: float, steps: int, scale: float, what: str) -> Tolerance:
     """The lecture scheme's leading global error dt·|e₁| ×1.25 plus rounding (comparisons.theory)."""
-    bound = theory.REMAINDER_ALLOWANCE * e1_norm * dt + theory.roundoff(steps, scale)
-    return Tolerance(bound, f"{what}: semi-implicit Euler's leading global error dt·|e₁| = {e1_norm * dt:.3g}"
-                            f" (variational equation, comparisons.theory) ×{theory.REMAINDER_ALLOWANCE}"
-                            f" for the O(dt²) remainder, plus rounding")
+    return Tolerance.of_rounding(theory.roundoff(steps, scale), max(scale, 1.0),
+                                 f"{what}: semi-implicit Euler's leading global error dt·|e₁| = {e1_norm * dt:.3g}"
+                                 f" (variational equation, comparisons.theory) ×{theory.REMAINDER_ALLOWANCE}"
+                                 f" for the O(dt²) remainder, plus rounding",
+                                 method=theory.REMAINDER_ALLOWANCE * e1_norm * dt)
 
 
 def first_order_sample_bounds(e1_norms: np.ndarray, dt: float, steps: int, scale: float) -> np.ndarray:
