@@ -22,10 +22,11 @@ from pbm.model import (
     Signature,
     Tolerance,
     Truth,
+    TruthCheck,
 )
 from pbm.protocol import Request
 
-from .common import arr, final_error, gravity_constants, positive, series_error
+from .common import SAMPLES_JUDGED_ONE_BY_ONE, arr, final_error, gravity_constants, positive, series_error
 
 VEC3 = (3,)
 
@@ -44,19 +45,21 @@ def parabola_truth(req: Request) -> Truth:
     g = float(np.linalg.norm(p["g"]))
     T = req.duration
     scale = float(np.abs(x).max() + np.abs(v).max())
-    tol_pos = 0.5 * g * T * req.dt * (1 + 1e-9) + theory.roundoff(req.steps, scale)
+    rounding, per = theory.roundoff(req.steps, scale), max(scale, 1.0)  # its allowance: ulps of per
+    method = 0.5 * g * T * req.dt * (1 + 1e-9)
     why = "semi-implicit Euler on constant acceleration is exactly ½|g|·t·dt off the parabola (comparisons.theory)"
     # each sample's own bound: ½|g|·t·dt at its time t, and the rounding of the k steps taken so far
-    rounding = np.array([theory.roundoff(k, scale) for k in req.sample_steps()])
+    so_far = np.array([theory.roundoff(k, scale) for k in req.sample_steps()])
     return Truth(
         values={"final_position": x[-1].tolist(), "final_velocity": v[-1].tolist()},
         series={"position": x, "velocity": v},
-        sample_bounds={"position": 0.5 * g * t * req.dt * (1 + 1e-9) + rounding, "velocity": rounding},
+        sample_bounds={"position": 0.5 * g * t * req.dt * (1 + 1e-9) + so_far, "velocity": so_far},
         tolerances={
-            "position_error_final": Tolerance(tol_pos, why),
-            "position_error_max": Tolerance(tol_pos, why + "; largest at the final time"),
-            "velocity_error_final": Tolerance(theory.roundoff(req.steps, scale),
-                                              "the velocity update is exact for constant acceleration: rounding only"),
+            "position_error_final": Tolerance.of_rounding(rounding, per, why, method=method),
+            "position_error_max": Tolerance.of_rounding(rounding, per, why + "; largest at the final time",
+                                                        method=method),
+            "velocity_error_final": Tolerance.of_rounding(
+                rounding, per, "the velocity update is exact for constant acceleration: rounding only"),
             "v2_relation_error_max": v2_relation_tolerance(req, x, v),
         })
 
@@ -76,10 +79,12 @@ def v2_relation_tolerance(req: Request, x: np.ndarray, v: np.ndarray) -> Toleran
     vmax = float(np.linalg.norm(v, axis=1).max())
     reach = float(np.linalg.norm(x - np.asarray(req.params["x0"], dtype=float), axis=1).max())
     rounding = 2 * (vmax + G) * theory.roundoff(req.steps, scale) + 16 * np.finfo(float).eps * (vmax**2 + G * reach)
-    return Tolerance(G * G * T * req.dt * (1 + 1e-9) + rounding,
-                     "|v|² − |v₀|² − 2g·(x − x₀) is 0 on the parabola (the slides' kinematic closed form, §1.2) and"
-                     " exactly −|g|²·t·dt for semi-implicit Euler (§1.3: each step adds h²|g|² − 2h²|g|²),"
-                     " largest at the final time; plus rounding (2(|v| + |g|) × the run's rounding allowance)")
+    return Tolerance.of_rounding(
+        rounding, vmax**2 + G * reach + (vmax + G) * max(scale, 1.0),
+        "|v|² − |v₀|² − 2g·(x − x₀) is 0 on the parabola (the slides' kinematic closed form, §1.2) and"
+        " exactly −|g|²·t·dt for semi-implicit Euler (§1.3: each step adds h²|g|² − 2h²|g|²),"
+        " largest at the final time; plus rounding (2(|v| + |g|) × the run's rounding allowance)",
+        method=G * G * T * req.dt * (1 + 1e-9))
 
 
 def v2_relation_error(i) -> float:
@@ -137,11 +142,14 @@ class Particle(ModelSpec):
                   "position": Shape(("k", 3), "m", "position at each sample"),
                   "velocity": Shape(("k", 3), "m/s", "velocity at each sample")}
     truths = {"parabola": parabola_truth}
+    truth_checks = {"parabola": TruthCheck(
+        "tests/test_truths_independent.py::test_parabola_against_exact_rationals_and_an_ode_solution",
+        "exact rational arithmetic of s₀ + v₀t + ½gt², and a DOP853 solution of x'' = g")}
     metrics = (
         final_error("position", "m", "x"),
         final_error("velocity", "m/s", "v"),
         series_error("position", "m", "x"),
-        series_error("velocity", "m/s", "v"),
+        series_error("velocity", "m/s", "v", informational=SAMPLES_JUDGED_ONE_BY_ONE),
         Metric("v2_relation_error_max", "m^2/s^2", "max over the samples of | |v|² − |v₀|² − 2g·(x − x₀) |: the"
                " slides' v₂² = v₁² + 2g·(s₂ − s₁) along the implementation's own trajectory", v2_relation_error),
     )
