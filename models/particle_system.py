@@ -7,6 +7,8 @@ implementation — a student's C++ too — gets the same numbers.  Truth: every 
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -22,6 +24,7 @@ from pbm.model import (
     Shape,
     Tolerance,
     Truth,
+    TruthCheck,
 )
 from pbm.protocol import Request
 
@@ -58,12 +61,17 @@ def explosion_truth(req: Request) -> Truth:
     v = v0 + np.asarray(p["g"]) * T
     g = float(np.linalg.norm(p["g"]))
     scale = float(np.abs(x).max() + np.abs(v).max())
-    tol = 0.5 * g * T * req.dt * (1 + 1e-9) + theory.roundoff(req.steps, scale)
     return Truth(
         values={"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
                 "final_positions": x.tolist()},
-        tolerances={"position_error_max_particle": Tolerance(
-            tol, "every particle is a free fall: semi-implicit Euler is ½|g|·t·dt off (comparisons.theory)")})
+        tolerances={"position_error_max_particle": Tolerance.of_rounding(
+            theory.roundoff(req.steps, scale), max(scale, 1.0),
+            "every particle is a free fall: semi-implicit Euler is ½|g|·t·dt off (comparisons.theory)",
+            method=0.5 * g * T * req.dt * (1 + 1e-9))})
+
+
+#: why the cloud's mean is shown and not checked
+MEAN_SHOWN = "the cloud's mean position, shown for reading: every particle's own position is the check"
 
 
 def _worst_particle(i) -> float:
@@ -98,9 +106,14 @@ class ParticleSystem(ModelSpec):
               "final_velocity": Shape(VEC3, "m/s", "mean velocity after the last step"),
               "final_positions": Shape(("n", 3), "m", "every particle's position after the last step")}
     truths = {"explosion": explosion_truth}
+    truth_checks = {"explosion": TruthCheck(
+        "tests/test_truths_independent.py::test_explosion_against_exact_rationals",
+        "every particle's parabola and the cloud's mean in exact rational arithmetic")}
     metrics = (
-        final_error("position", "m", "mean x"),
-        final_error("velocity", "m/s", "mean v"),
+        replace(final_error("position", "m", "mean x"), informational=MEAN_SHOWN),
+        replace(final_error("velocity", "m/s", "mean v"),
+                informational="the cloud's mean velocity, shown for reading: the slides' schemes give each"
+                              " particle v₀ + g·t exactly, and every particle's position is the check"),
         Metric("position_error_max_particle", "m", "max over particles of |xᵢ − xᵢ,true|", _worst_particle,
                value_keys=("final_positions",), mode="abs_row"),
     )
