@@ -26,12 +26,15 @@ from pbm.model import (
     Shape,
     Tolerance,
     Truth,
+    TruthCheck,
 )
 from pbm.protocol import Request
 
 from .common import arr, explicit_euler_particles, list_err, positive
 
 VEC3 = (3,)
+#: the least part of the bounce's worst-case bounds the slides' scheme uses at a scenario's step (see bounce_truth)
+BOUNCE_REACH = 0.05
 
 
 def bounce_events(params: dict, n: int) -> tuple[list[float], list[tuple[float, float]]]:
@@ -87,16 +90,19 @@ def bounce_truth(req: Request) -> Truth:
     return Truth(
         values={"apex_heights": listed, "impact_times": impacts},
         tolerances={
+            # worst-case bounds: every impact found a full step late at the largest speed; the slides'
+            # scheme finds an impact anywhere within its step and the errors of the bounces partly cancel, so
+            # it uses a tenth to a quarter of them on the catalog's balls: BOUNCE_REACH
             "apex_height_error_max": Tolerance(
                 2 * len(listed) * reach * dt,
                 "≤ 2k·(v₁ + g·dt)·dt after k bounces: a first-order contact finds the impact up to one step late,"
                 " arriving up to g·dt faster (≤ (v₁ + g·dt)·dt in position), and misses the rebound speed by"
-                " ≤ g·dt (≤ (v₁ + g·dt)·dt in apex)"),
+                " ≤ g·dt (≤ (v₁ + g·dt)·dt in apex)", reach=BOUNCE_REACH),
             "impact_time_error_max": Tolerance(
                 len(impacts) * (len(impacts) + 1) * dt,
                 "≤ n(n+1)·dt at the n-th impact: each impact is found ≤ dt late, and the rebound speed"
                 " error (≤ g·dt per bounce, compounding: ≤ k·g·dt after k bounces) lengthens flight k"
-                " by ≤ 2k·dt; Σ (dt + 2k·dt) over k < n ≤ n(n+1)·dt"),
+                " by ≤ 2k·dt; Σ (dt + 2k·dt) over k < n ≤ n(n+1)·dt", reach=BOUNCE_REACH),
         })
 
 
@@ -240,13 +246,18 @@ class BouncingBall(ModelSpec):
                   "position": Shape(("k", 3), "m", "position at each sample"),
                   "velocity": Shape(("k", 3), "m/s", "velocity at each sample")}
     truths = {"bounce": bounce_truth}
+    truth_checks = {"bounce": TruthCheck(
+        "tests/test_truths.py::test_bounce_truth_against_an_event_driven_simulation",
+        "an event-driven integration of the flight, v ← −e·v at each impact")}
     # the final state is not compared: the truth's model differs between bounces
     metrics = (
         Metric("apex_height_error_max", "m", "max over apexes of |hₙ − e^(2n)h₀|",
                lambda i: list_err(i.values.get("apex_heights"), i.truth.values["apex_heights"]),
                value_keys=("apex_heights",)),
         Metric("apex_height_rel_error_max", "1", "the same, relative to e^(2n)h₀",
-               lambda i: list_err(i.values.get("apex_heights"), i.truth.values["apex_heights"], relative=True)),
+               lambda i: list_err(i.values.get("apex_heights"), i.truth.values["apex_heights"], relative=True),
+               informational="the apex error relative to each height, shown for reading: apex_height_error_max"
+                             " is the check (a relative bound would grow without limit as the apexes shrink)"),
         Metric("impact_time_error_max", "s", "max over impacts of |tₙ − tₙ,true|",
                lambda i: list_err(i.values.get("impact_times"), i.truth.values["impact_times"]),
                value_keys=("impact_times",)),
