@@ -35,10 +35,12 @@ from pbm.model import (
     Signature,
     Tolerance,
     Truth,
+    TruthCheck,
 )
 from pbm.protocol import Request
 
 from .common import (
+    SAMPLES_JUDGED_ONE_BY_ONE,
     arr,
     final_error,
     first_order_sample_bounds,
@@ -241,10 +243,11 @@ def _tolerance(norm: float, dt: float, steps: int, scale: float, what: str) -> T
     """The lecture scheme's global error to second order, dt·(|e₁| + dt·|e₂|) ×1.25 (``norm`` = |e₁| + dt·|e₂|),
     plus rounding."""
     lead = norm * dt
-    return Tolerance(theory.REMAINDER_ALLOWANCE * lead + theory.roundoff(steps, scale),
-                     f"{what}: semi-implicit Euler's global error dt·|e₁| + dt²·|e₂| = {lead:.3g} (e₁ from the"
-                     f" variational equation, comparisons.theory; e₂ from the next order, second_order_error)"
-                     f" ×{theory.REMAINDER_ALLOWANCE} for the O(dt³) remainder, plus rounding")
+    return Tolerance.of_rounding(theory.roundoff(steps, scale), max(scale, 1.0),
+                                 f"{what}: semi-implicit Euler's global error dt·|e₁| + dt²·|e₂| = {lead:.3g} (e₁"
+                                 f" from the variational equation, comparisons.theory; e₂ from the next order,"
+                                 f" second_order_error) ×{theory.REMAINDER_ALLOWANCE} for the O(dt³) remainder,"
+                                 f" plus rounding", method=theory.REMAINDER_ALLOWANCE * lead)
 
 
 def switch_step(b: float, dt: float) -> float:
@@ -681,12 +684,16 @@ class RigidBody2D(ModelSpec):
                   "angle": Shape(("k",), "rad", "Ω at each sample"),
                   "angular_velocity": Shape(("k",), "rad/s", "ω at each sample")}
     truths = {"rigid2d_closed_form": closed_form_truth, "rigid2d_ode": ode_truth}
+    truth_checks = {name: TruthCheck(
+        "tests/test_truths_everywhere.py::test_rigid_body_truths_against_an_independent_integration",
+        "a Radau or LSODA solution of the rigid-body ODE at rtol 1e-10, over draws of every documented parameter")
+        for name in truths}
     general_truth = "rigid2d_ode"
     metrics = (
         final_error("position", "m", "x"),
         final_error("velocity", "m/s", "v"),
         series_error("position", "m", "x"),
-        series_error("velocity", "m/s", "v"),
+        series_error("velocity", "m/s", "v", informational=SAMPLES_JUDGED_ONE_BY_ONE),
         Metric("angle_error_final", "rad", "|Ω − Ω_true| at the final time",
                lambda i: vec_err([i.values.get("final_angle", math.nan)], [i.truth.values["final_angle"]]),
                value_keys=("final_angle",)),
@@ -695,7 +702,8 @@ class RigidBody2D(ModelSpec):
                                  [i.truth.values["final_angular_velocity"]]),
                value_keys=("final_angular_velocity",), series="angular_velocity"),
         Metric("angle_error_max", "rad", "max over the samples of |Ω − Ω_true|",
-               lambda i: series_err(i.trajectory, i.truth.series, "angle"), series="angle"),
+               lambda i: series_err(i.trajectory, i.truth.series, "angle"), series="angle",
+               informational=SAMPLES_JUDGED_ONE_BY_ONE),
     )
     primary = ("position_error_max", 1e-3)
     plot = Plot("position", "path", path=True, feedback=("angle", "position"))
