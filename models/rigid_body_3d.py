@@ -29,6 +29,7 @@ from pbm.model import (
     Shape,
     Tolerance,
     Truth,
+    TruthCheck,
 )
 from pbm.protocol import Request, Result
 
@@ -159,9 +160,12 @@ def torque_free(req: Request, general: bool = False) -> Truth:
         sample_bounds={"omega_body": first_order_sample_bounds(e1n, req.dt, req.steps, scale)},
         tolerances={
             "omega_error_max": omega_tol,
-            "kinetic_energy_drift": Tolerance(
-                theory.REMAINDER_ALLOWANCE * drift_bound + theory.roundoff(req.steps, 1.0),
-                "relative energy drift ≤ 2|H|·|δω|/(2T), with |δω| the leading ω error of a first-order method"),
+            # the bound takes δω at its largest and along Iω; near a steady spin the drift is of second order
+            # in the wobble, and the slides' scheme uses a fiftieth of it (torque_free_stable): a reach of 0.01
+            "kinetic_energy_drift": Tolerance.of_rounding(
+                theory.roundoff(req.steps, 1.0), 1.0,
+                "relative energy drift ≤ 2|H|·|δω|/(2T), with |δω| the leading ω error of a first-order method",
+                method=theory.REMAINDER_ALLOWANCE * drift_bound, reach=0.01),
         },
         notes=["the torque-free ODE by DOP853 at rtol 1e-12 (checked against an independent integration in"
                " tests/test_truths_everywhere.py)" if general else
@@ -201,9 +205,11 @@ def torque_free_flips(req: Request, general: bool = False) -> Truth:
         w_fine = sol.omega(fine)[:, mid]
         wpp_max = float(np.max(np.abs(np.diff(w_fine, 2)))) / (fine[1] - fine[0]) ** 2
         bound = float(np.max(theory.REMAINDER_ALLOWANCE * req.dt * e1_f / slope + h * h * wpp_max / (8 * slope)))
+        # δω_mid is bounded by |e₁| of all three components: the slides' scheme moves a crossing by about
+        # half of it (hard_intermediate_axis: 0.4), a reach of 0.2
         tr.tolerances["flip_time_error_max"] = Tolerance(
             bound, "a crossing moves by |δω_mid|/|ω̇_mid| ≤ dt|e₁(t_f)|/|ω̇_mid(t_f)| (×1.25), plus h²·max|ω̈|/(8|ω̇|)"
-                   " for locating it between samples h apart (models.rigid_body_3d)")
+                   " for locating it between samples h apart (models.rigid_body_3d)", reach=0.2)
     tr.notes.append("torque_free_flips: the torque-free truth with a flip-time tolerance")
     return tr
 
@@ -346,18 +352,36 @@ class RigidBody3D(ModelSpec):
                   "omega_body": Shape(("k", 3), "rad/s", "ω (body frame) at each sample"),
                   "quaternion": Shape(("k", 4), "1", "orientation (w, x, y, z) at each sample")}
     truths = {"torque_free": torque_free, "torque_free_flips": torque_free_flips, "torque_free_ode": torque_free_ode}
+    truth_checks = {
+        "torque_free": TruthCheck(
+            "tests/test_truths.py::test_elliptic_solution_matches_a_tight_ode_solve_and_conserves",
+            "a DOP853 solution of Euler's equations at rtol 1e-12"),
+        "torque_free_flips": TruthCheck(
+            "tests/test_truths_independent.py::test_flip_times_against_a_tight_ode_solution",
+            "the sign changes of the middle axis's ω in a DOP853 solution at rtol 1e-12"),
+        "torque_free_ode": TruthCheck(
+            "tests/test_truths_everywhere.py::test_rigid_body_truths_against_an_independent_integration",
+            "a Radau or LSODA solution at rtol 1e-10, over draws of every documented parameter"),
+    }
     general_truth = "torque_free_ode"
     metrics = (
         Metric("omega_error_final", "rad/s", "|ω_body − ω_true| at the final time",
                lambda i: vec_err(i.values.get("final_angular_velocity"), i.truth.values["final_angular_velocity"]),
-               value_keys=("final_angular_velocity",)),
+               value_keys=("final_angular_velocity",),
+               informational="ω at the final time, shown for reading: omega_error_max bounds every sample, the"
+                             " last one included"),
         Metric("omega_error_max", "rad/s", "max over the samples of |ω_body − ω_true|",
                lambda i: series_err(i.trajectory, i.truth.series, "omega_body"), series="omega_body"),
         Metric("kinetic_energy_drift", "1", "max over the run of |T(t) − T(0)| / T(0)",
                lambda i: float(i.values.get("kinetic_energy_drift", NAN))),
         Metric("angular_momentum_drift", "1", "max over the run of |H(t) − H(0)| / |H(0)| (world frame)",
-               lambda i: float(i.values.get("angular_momentum_drift", NAN))),
-        Metric("flip_time_error_max", "s", "max |t_flip − t_flip,true| over the flips both show", _flip_error),
+               lambda i: float(i.values.get("angular_momentum_drift", NAN)),
+               informational="shown, not checked: no bound is derived for the world-frame drift (it depends on"
+                             " the orientation update as well as on ω); omega_error_max and the energy drift are"
+                             " the checks"),
+        Metric("flip_time_error_max", "s", "max |t_flip − t_flip,true| over the flips both show", _flip_error,
+               informational="bounded by the torque_free_flips truth, on a body that flips; the other truths"
+                             " have no flips to time"),
     )
     primary = ("omega_error_max", 1e-3)
     plot = Plot("omega_body", "ω_y in the body frame (rad/s)", index=1, feedback=("omega_body",),
