@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth, TruthCheck
 from pbm.protocol import Request
 
 from .common import arr, positive
@@ -66,8 +66,8 @@ def inertia_formula(req: Request) -> Truth:
     """The closed form of the request's shape, evaluated in double precision."""
     p = req.params
     return Truth(values={"inertia_diagonal": inertia_closed_form(p["shape"], p["mass"], p)},
-                 tolerances={"inertia_rel_error_max": Tolerance(
-                     1e-12, "a closed form evaluated in double precision: a few ulps")})
+                 tolerances={"inertia_rel_error_max": Tolerance.of_rounding(  # 1e-12: 4504 ulps of 1
+                     1e-12, 1.0, "a closed form evaluated in double precision: a few ulps")})
 
 
 def _rel_error_max(i) -> float:
@@ -117,6 +117,9 @@ class Inertia(ModelSpec):
     values = {"inertia_diagonal": Shape((3,), "kg*m^2",
                                         "principal moments (I_xx, I_yy, I_zz); a lamina lies in the x–y plane")}
     truths = {"inertia_formula": inertia_formula}
+    truth_checks = {"inertia_formula": TruthCheck(
+        "tests/test_model_specs_static.py::test_inertia_truth_against_integration",
+        "Gauss–Legendre integration of the mass distribution of each shape")}
     metrics = (
         Metric("inertia_rel_error_max", "1", "max over axes of |I − I_true| / max(I_true)", _rel_error_max,
                value_keys=("inertia_diagonal",), mode="rel_max"),
