@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth, TruthCheck
 from pbm.protocol import Request
 
 from .common import positive, vec_err
@@ -25,7 +25,8 @@ def center_of_mass_truth(req: Request) -> Truth:
     scale = max(abs(float(c)) for pos in p["positions"] for c in pos)
     return Truth(values={"center_of_mass": com, "total_mass": float(total)},
                  tolerances={"com_error": Tolerance(8 * np.finfo(float).eps * max(scale, 1.0) * len(ms),
-                                                    "a weighted mean in double precision: a few ulps per term")})
+                                                    "a weighted mean in double precision: a few ulps per term",
+                                                    ulps=8 * len(ms), scale=max(scale, 1.0))})
 
 
 def _unweighted_com(req: Request) -> dict[str, Any]:
@@ -43,6 +44,9 @@ class CenterOfMass(ModelSpec):
     }
     values = {"center_of_mass": Shape((3,), "m", "c = Σ mᵢcᵢ / Σ mᵢ"), "total_mass": Shape((), "kg", "Σ mᵢ")}
     truths = {"center_of_mass": center_of_mass_truth}
+    truth_checks = {"center_of_mass": TruthCheck(
+        "tests/test_model_specs_static.py::test_center_of_mass_truth_against_numpy",
+        "numpy's weighted mean of random point masses")}
     metrics = (
         Metric("com_error", "m", "|c − c_true|",
                lambda i: vec_err(i.values.get("center_of_mass"), i.truth.values["center_of_mass"]),
