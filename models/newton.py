@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth, TruthCheck
 from pbm.protocol import Request
 
 from .common import NAN, isnan, list_err, positive
@@ -69,9 +69,10 @@ def newton_tolerance(sizes: list[tuple[float, int]]) -> Tolerance:
     u for the truth's own rounding to double; twice that for an implementation that forms its products
     another way (m·(r × v) against r × (m·v)).
     """
-    bound = max((2 * (gamma(n) + U) * s for s, n in sizes), default=0.0)
+    bound, s, n = max(((2 * (gamma(n) + U) * s, s, n) for s, n in sizes), default=(0.0, 1.0, 0))
     return Tolerance(bound, "sums and cross products in double: 2(γₙ + u)·Σ|terms| per component (Higham's bound,"
-                            " any order of summation), the largest over the components")
+                            " any order of summation), the largest over the components",
+                     ulps=2 * (gamma(n) + U) / np.finfo(float).eps, scale=max(s, np.finfo(float).tiny))
 
 
 def _newton_error(i) -> float:
@@ -112,6 +113,9 @@ class Newton(ModelSpec):
               "torque": Shape(VEC3, "N*m", "τ = Σ rᵢ × fᵢ"),
               "angular_momentum": Shape(VEC3, "kg*m^2/s", "H = Σ rᵢ × mᵢ vᵢ (particle_* inputs)")}
     truths = {"newton": newton_truth}
+    truth_checks = {"newton": TruthCheck(
+        "tests/test_model_specs_static.py::test_newton_truth_against_numpy",
+        "numpy's sums and cross products on random forces and particles")}
     metrics = (
         Metric("newton_error_max", "SI", "max abs error over the f_net, a, G, τ, H components (each in its own"
                " SI unit: N, m/s², kg·m/s, N·m, kg·m²/s)", _newton_error,
