@@ -13,12 +13,14 @@ from decimal import Decimal, localcontext
 from typing import Any
 
 from comparisons.criteria import criterion, num
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm.model import EPS, DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth, TruthCheck
 from pbm.protocol import Request
 
 from .common import NAN, positive
 
 C_M_S = 299_792_458  # m/s, exact
+#: why the relative error of Δt_e is shown and not checked
+SAME_AS_ULPS = "the error of Δt_e relative to it, shown for reading: dilation_ulps, the same error in ulps, is the check"
 
 #: how the report names the rows of the slides' formula evaluated beside the engines
 NAIVE_LABEL = "slides' formula as written (naive)"
@@ -42,7 +44,8 @@ def dilation_truth(req: Request) -> Truth:
         ctx.prec = 60
         values = {"dilated_interval": float(dt * gamma), "dilation_excess": float(dt * gm1)}
     return Truth(values=values,
-                 tolerances={"dilation_ulps": Tolerance(4, "γ via (1 − β)(1 + β): a few roundings, a few ulps"),
+                 tolerances={"dilation_ulps": Tolerance(4, "γ via (1 − β)(1 + β): a few roundings, a few ulps",
+                                                        ulps=4, scale=1 / EPS),  # the metric counts ulps
                              "dilation_excess_rel_error": excess_tolerance(float(p["interval"]),
                                                                            values["dilation_excess"])})
 
@@ -62,7 +65,7 @@ def excess_tolerance(interval_s: float, excess_s: float) -> Tolerance:
     if excess_s and floor / excess_s > 1e-16:
         why += (f"; here β² is subnormal (multiples of 2^-1074 only): plus 4·(1 + Δt)·2^-1074 = {floor:.3g} s,"
                 " relative to the excess")
-    return Tolerance(bound, why)
+    return Tolerance.of_rounding(bound, 1.0, why)  # relative: ulps of 1
 
 
 def naive_interval(interval_s: float, v_m_s: float) -> float:
@@ -131,9 +134,12 @@ class TimeDilation(ModelSpec):
     values = {"dilated_interval": Shape((), "s", "Δt_e = Δt / √(1 − v²/c²)"),
               "dilation_excess": Shape((), "s", "Δt_e − Δt")}
     truths = {"dilation": dilation_truth}
+    truth_checks = {"dilation": TruthCheck(
+        "tests/test_model_specs_static.py::test_dilation_truth_against_mpmath_at_60_digits",
+        "mpmath at 60 digits")}
     metrics = (
         Metric("dilation_rel_error", "1", "|Δt_e − Δt_e,true| / Δt_e,true", dilation_rel_error,
-               value_keys=("dilated_interval",), mode="rel"),
+               value_keys=("dilated_interval",), mode="rel", informational=SAME_AS_ULPS),
         Metric("dilation_ulps", "ulp", "|Δt_e − Δt_e,true| in units in the last place of the truth",
                dilation_ulps,
                value_keys=("dilated_interval",), mode="ulps"),
