@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from decimal import Decimal, localcontext
 
-from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm.model import EPS, DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth, TruthCheck
 from pbm.protocol import Request
 
 from .common import positive
-from .time_dilation import C_M_S, dilation_rel_error, dilation_ulps, gamma_decimal
+from .time_dilation import C_M_S, SAME_AS_ULPS, dilation_rel_error, dilation_ulps, gamma_decimal
 
 
 def light_clock_truth(req: Request) -> Truth:
@@ -27,7 +27,8 @@ def light_clock_truth(req: Request) -> Truth:
                   "photon_speed_error": 0.0, "mirror_miss": 0.0}
     return Truth(values=values,
                  tolerances={"dilation_ulps": Tolerance(
-                     64, "the period accumulates 2·ticks legs of L/u_y: a few ulps each")})
+                     64, "the period accumulates 2·ticks legs of L/u_y: a few ulps each",
+                     ulps=64, scale=1 / EPS)})  # the metric counts ulps
 
 
 class LightClock(ModelSpec):
@@ -45,10 +46,13 @@ class LightClock(ModelSpec):
               "photon_speed_error": Shape((), "1", "max over the legs of | |u| − c | / c"),
               "mirror_miss": Shape((), "m", "max |x_photon − x_mirror| at the reflections")}
     truths = {"light_clock": light_clock_truth}
+    truth_checks = {"light_clock": TruthCheck(
+        "tests/test_model_specs_static.py::test_light_clock_truth_against_mpmath_geometry",
+        "the photon's path between the moving mirrors in mpmath")}
     # The truth has no dilation_excess, so (as before the move) no dilation_excess_rel_error is computed.
     metrics = (
         Metric("dilation_rel_error", "1", "|Δt_e − Δt_e,true| / Δt_e,true", dilation_rel_error,
-               value_keys=("dilated_interval",), mode="rel"),
+               value_keys=("dilated_interval",), mode="rel", informational=SAME_AS_ULPS),
         Metric("dilation_ulps", "ulp", "|Δt_e − Δt_e,true| in units in the last place of the truth",
                dilation_ulps,
                value_keys=("dilated_interval",), mode="ulps"),
