@@ -22,7 +22,7 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth, TruthCheck
 from pbm.protocol import Request
 
 from .common import NAN, list_err
@@ -32,6 +32,7 @@ EVENTS = ("start", "stop", "pause", "resume", "frame")
 #: clock readings are exact to 1e-9 s in double precision near 1e4 s; 1 ns = 1e-3 µs
 TOLERANCE_US = 1e-3
 WHY = "clock readings are exact to 1e-9 s in double precision near 1e4 s; 1 ns = 1e-3 µs"
+READINGS_US = 1e10  # the clock readings the tolerance allows for rounding: 1e4 s, in µs (450 ulps of them)
 
 
 def replay(events: list[dict], zero: Any = 0.0, time: Any = float, scale: Any = 1e6) -> dict[str, Any]:
@@ -76,7 +77,7 @@ def stopwatch_truth(req: Request) -> Truth:
     values = {"frame_dt_us": [float(x) for x in exact["frame_dt_us"]],
               "total_elapsed_us": [float(x) for x in exact["total_elapsed_us"]],
               "elapsed_us": float(exact["elapsed_us"])}
-    return Truth(values=values, tolerances={m: Tolerance(TOLERANCE_US, WHY) for m in
+    return Truth(values=values, tolerances={m: Tolerance.of_rounding(TOLERANCE_US, READINGS_US, WHY) for m in
                                             ("frame_dt_error_max", "total_elapsed_error_max", "elapsed_error")})
 
 
@@ -117,6 +118,9 @@ class Stopwatch(ModelSpec):
               "total_elapsed_us": Shape(("frames",), "us", "elapsed time (pauses excluded) at each frame event"),
               "elapsed_us": Shape((), "us", "the elapsed time after the last event, pauses excluded")}
     truths = {"stopwatch": stopwatch_truth}
+    truth_checks = {"stopwatch": TruthCheck(
+        "tests/test_model_specs_static.py::test_stopwatch_truth_against_counting_ticks",
+        "counting the clock's ticks of a random script in integers")}
     # scored separately, so one convention costs only its own part
     metrics = (
         Metric("frame_dt_error_max", "us", "max abs error of checkAndComputeDT over the frames",
