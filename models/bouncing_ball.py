@@ -87,23 +87,24 @@ def bounce_truth(req: Request) -> Truth:
     # (≤ (v₁ + g·dt)·dt in position) and the rebound speed is off by ≤ g·dt; each moves the next apex
     # by ≤ (v₁ + g·dt)·dt.  Over k bounces: 2k·(v₁ + g·dt)·dt.
     reach = v1 + g * dt
-    return Truth(
-        values={"apex_heights": listed, "impact_times": impacts},
-        tolerances={
-            # worst-case bounds: every impact found a full step late at the largest speed; the slides'
-            # scheme finds an impact anywhere within its step and the errors of the bounces partly cancel, so
-            # it uses a tenth to a quarter of them on the catalog's balls: BOUNCE_REACH
-            "apex_height_error_max": Tolerance(
-                2 * len(listed) * reach * dt,
-                "≤ 2k·(v₁ + g·dt)·dt after k bounces: a first-order contact finds the impact up to one step late,"
-                " arriving up to g·dt faster (≤ (v₁ + g·dt)·dt in position), and misses the rebound speed by"
-                " ≤ g·dt (≤ (v₁ + g·dt)·dt in apex)", reach=BOUNCE_REACH),
-            "impact_time_error_max": Tolerance(
-                len(impacts) * (len(impacts) + 1) * dt,
-                "≤ n(n+1)·dt at the n-th impact: each impact is found ≤ dt late, and the rebound speed"
-                " error (≤ g·dt per bounce, compounding: ≤ k·g·dt after k bounces) lengthens flight k"
-                " by ≤ 2k·dt; Σ (dt + 2k·dt) over k < n ≤ n(n+1)·dt", reach=BOUNCE_REACH),
-        })
+    # worst-case bounds: every impact found a full step late at the largest speed; the slides' scheme finds
+    # an impact anywhere within its step and the errors of the bounces partly cancel, so it uses a tenth to
+    # a quarter of them on the catalog's balls: BOUNCE_REACH
+    tolerances = {
+        "apex_height_error_max": Tolerance(
+            2 * len(listed) * reach * dt,
+            "≤ 2k·(v₁ + g·dt)·dt after k bounces: a first-order contact finds the impact up to one step late,"
+            " arriving up to g·dt faster (≤ (v₁ + g·dt)·dt in position), and misses the rebound speed by"
+            " ≤ g·dt (≤ (v₁ + g·dt)·dt in apex)", reach=BOUNCE_REACH),
+        "impact_time_error_max": Tolerance(
+            len(impacts) * (len(impacts) + 1) * dt,
+            "≤ n(n+1)·dt at the n-th impact: each impact is found ≤ dt late, and the rebound speed"
+            " error (≤ g·dt per bounce, compounding: ≤ k·g·dt after k bounces) lengthens flight k"
+            " by ≤ 2k·dt; Σ (dt + 2k·dt) over k < n ≤ n(n+1)·dt", reach=BOUNCE_REACH),
+    }
+    if not listed:  # no apex to compare: a check of none would pass whatever the answer
+        del tolerances["apex_height_error_max"]
+    return Truth(values={"apex_heights": listed, "impact_times": impacts}, tolerances=tolerances)
 
 
 def _explicit_bounce(req: Request) -> dict:
@@ -253,7 +254,9 @@ class BouncingBall(ModelSpec):
     metrics = (
         Metric("apex_height_error_max", "m", "max over apexes of |hₙ − e^(2n)h₀|",
                lambda i: list_err(i.values.get("apex_heights"), i.truth.values["apex_heights"]),
-               value_keys=("apex_heights",)),
+               value_keys=("apex_heights",),
+               informational="bounded wherever the truth lists an apex; where the run shows none (the first"
+                             " comes after its end, or e = 0) there is nothing to compare"),
         Metric("apex_height_rel_error_max", "1", "the same, relative to e^(2n)h₀",
                lambda i: list_err(i.values.get("apex_heights"), i.truth.values["apex_heights"], relative=True),
                informational="the apex error relative to each height, shown for reading: apex_height_error_max"
