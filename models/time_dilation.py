@@ -13,7 +13,18 @@ from decimal import Decimal, localcontext
 from typing import Any
 
 from comparisons.criteria import criterion, num
-from pbm.model import EPS, DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth, TruthCheck
+from pbm.model import (
+    EPS,
+    DocExample,
+    Metric,
+    Mistake,
+    ModelSpec,
+    ParamSpec,
+    Shape,
+    Tolerance,
+    Truth,
+    TruthCheck,
+)
 from pbm.protocol import Request
 
 from .common import NAN, positive
