@@ -301,14 +301,7 @@ def test_unknown_truth_is_a_clear_error():
         compute_truth("oracle", catalog.get("free_fall").request())
 
 
-@pytest.mark.parametrize("name", sorted(n for n, s in catalog.catalog().items() if s.hard_case is None))
-def test_reference_passes_every_scenario_at_its_default_step(name):
-    rec = run_case(name, "reference", trajectories=False)
-    assert rec["status"] == "ok", rec.get("reason")
-    failed = [c for c in rec["checks"] if not c["passed"]]
-    assert not failed, failed
-    assert rec["checks"], f"{name} has no checks"
-    assert all(math.isfinite(c["bound"]) and c["why"] for c in rec["checks"])
+# (the reference passes every scenario at its default step: tests/test_bounds.py, with its bounds' reach)
 
 
 # -- issue 9: truths over the documented ranges ------------------------------------------------------------
