@@ -25,6 +25,7 @@ from adapters import box2d_adapter as b2a  # noqa: E402
 from adapters.common import BounceTracker, thrusters_on_at  # noqa: E402
 from comparisons import theory  # noqa: E402
 from comparisons.run import run_case  # noqa: E402
+from engine_support import check_cell  # noqa: E402
 from pbm import scenario as catalog  # noqa: E402
 from pbm.registry import get as get_engine  # noqa: E402
 
@@ -34,26 +35,10 @@ ENGINE = b2a.Box2DEngine()
 U = 2.0**-24  # float32 unit roundoff: one rounding changes a value by at most this relative amount
 F32 = np.float32
 
-UNSUPPORTED = {
-    "particle_explosion": "planar",
-    "torque_free_stable": "planar",
-    "torque_free_tumbling": "planar",
-    "inertia_sphere": "planar",
-    "inertia_cylinder": "planar",
-    "inertia_capsule": "planar",
-    "inertia_shell": "planar",
-    "inertia_ring": "no thin ring",
-    "inertia_rod": "no massive segment",
-    "time_dilation": "not a physics-engine model",
-    "light_clock": "not a physics-engine model",
-    "stopwatch": "not a physics-engine model",
-    "center_of_mass": "not a physics-engine model",
-    "newton_second_law": "not a physics-engine model",
-}
-SUPPORTED = [
-    "free_fall", "projectile", "bouncing_ball", "hovercraft_straight", "hovercraft_turn",
-    "constant_torque_spin", "inertia_disc", "inertia_rectangle", "inertia_box",
-]
+#: what Box2D refuses (docs/engines/box2d.md): the 3D models and solids (planar), a thin ring and a rod
+REFUSED_MODELS = {"particle_system": "planar", "rigid_body_3d": "planar"}
+REFUSED_SHAPES = {"sphere": "planar", "cylinder": "planar", "capsule": "planar", "shell": "planar",
+                  "ring": "no thin ring", "rod": "no massive segment"}
 RIGID = ["hovercraft_straight", "hovercraft_turn", "constant_torque_spin"]
 
 
@@ -71,19 +56,11 @@ def _failed(rec: dict) -> list:
 # -- what Box2D can and cannot run ---------------------------------------------------------------
 
 
-@pytest.mark.parametrize("scenario", sorted(UNSUPPORTED))
-def test_unsupported_cells_say_why(scenario):
-    rec = run_case(scenario, ENGINE)
-    assert rec["status"] == "unsupported"
-    assert UNSUPPORTED[scenario] in rec["reason"] and "\n" not in rec["reason"] and len(rec["reason"]) > 20
-
-
-def test_supported_cells_are_exactly_the_planar_ones():
-    for sc in catalog.catalog().values():
-        if sc.name.startswith("hard_"):
-            continue
-        why = ENGINE.supports(sc.model, sc.name)
-        assert (why is None) == (sc.name in SUPPORTED), (sc.name, why)
+@pytest.mark.parametrize("scenario", sorted(catalog.catalog()))
+def test_each_cell_runs_or_says_why(scenario):
+    """tests/engine_support.py: refused in one line (the formula models by their spec's note, the 3D models
+    and the shapes above), or it runs."""
+    check_cell(ENGINE, scenario, by_model=REFUSED_MODELS, by_shape=REFUSED_SHAPES)
 
 
 def test_a_z_component_is_refused_with_the_reason():

@@ -19,6 +19,7 @@ import pytest
 from adapters import drake_adapter as da
 from comparisons import theory
 from comparisons.run import run_case
+from engine_support import check_cell
 from pbm import scenario as catalog
 from pbm.registry import get as get_engine
 
@@ -26,9 +27,11 @@ pytestmark = pytest.mark.engine
 
 VARIANTS = ["discrete", "semi_explicit_euler", "rk3", "implicit_euler", "radau3"]
 FIXED = ["discrete", "semi_explicit_euler"]
-NOT_ENGINE = ["time_dilation", "light_clock", "stopwatch", "center_of_mass", "newton_second_law"]
-NO_SHAPE = ["inertia_ring"]  # Drake has no thin-ring factory
-LAMINAE = ["inertia_disc", "inertia_rectangle"]
+#: the shapes Drake refuses (docs/engines/drake.md), each with a word its reason must contain
+REFUSED_SHAPES = {"ring": "no thin-ring"}
+#: the laminae, which Drake builds from its UnitInertia factories with a zero extent
+LAMINAE = sorted(n for n, sc in catalog.catalog().items()
+                 if "shape" in sc.params and sc.params["shape"].value in ("disc", "rectangle"))
 
 
 @pytest.fixture(scope="module")
@@ -67,21 +70,15 @@ def test_without_drake_every_cell_says_so(monkeypatch):
     assert rec["status"] == "unsupported" and "pip install" in rec["reason"]
 
 
-@pytest.mark.parametrize("scenario", NOT_ENGINE + NO_SHAPE)
-def test_unsupported_cells_say_why(drake, scenario):
-    rec = run_case(scenario, drake["discrete"])
-    assert rec["status"] == "unsupported"
-    assert len(rec["reason"]) > 20 and "\n" not in rec["reason"]
-
-
-def test_every_other_scenario_is_supported_by_every_variant(drake):
-    from adapters.common import not_an_engine_model
-
+@pytest.mark.parametrize("scenario", sorted(catalog.catalog()))
+def test_each_cell_runs_or_says_why(drake, scenario):
+    """tests/engine_support.py: refused in one line (the formula models by their spec's note, the shapes
+    above), or it runs; every variant supports exactly what the discrete plant does."""
+    check_cell(drake["discrete"], scenario, by_shape=REFUSED_SHAPES)
+    sc = catalog.get(scenario)
     for variant, eng in drake.items():
         assert eng.label == f"drake:{variant}"
-        for sc in catalog.catalog().values():
-            if sc.name not in NO_SHAPE and not_an_engine_model(sc.model) is None:
-                assert eng.supports(sc.model, sc.name) is None, (variant, sc.name)
+        assert eng.supports(sc.model, scenario) == drake["discrete"].supports(sc.model, scenario), variant
 
 
 def test_version_and_settings_changed_from_defaults_are_recorded(drake):

@@ -19,6 +19,7 @@ from pbm import scenario as catalog  # noqa: E402
 from pbm.errors import PbmError  # noqa: E402
 from pbm.registry import get as get_engine  # noqa: E402
 from comparisons.run import run_case  # noqa: E402
+from engine_support import check_cell  # noqa: E402
 
 pytestmark = pytest.mark.engine
 
@@ -35,25 +36,20 @@ def _run(scenario: str, engine: str, dt: float | None = None, duration: float | 
 
 # -- what MuJoCo can and cannot run ------------------------------------------------------------
 
-@pytest.mark.parametrize("scenario", ["time_dilation", "light_clock", "stopwatch", "center_of_mass",
-                                      "newton_second_law", "inertia_rod", "inertia_disc", "inertia_ring",
-                                      "inertia_rectangle"])
-def test_unsupported_cells_say_why(scenario):
-    rec = run_case(scenario, "mujoco")
-    assert rec["status"] == "unsupported"
-    assert len(rec["reason"]) > 20 and "\n" not in rec["reason"]
+#: the shapes MuJoCo refuses (docs/engines/mujoco.md), each with a word its reason must contain
+REFUSED_SHAPES = {"rod": "no thin rod", "disc": "planar laminae", "ring": "planar laminae", "rectangle": "planar laminae"}
 
 
-def test_every_other_scenario_is_supported_by_every_variant():
-    unsupported = {"time_dilation", "light_clock", "stopwatch", "center_of_mass", "newton_second_law",
-                   "inertia_rod", "inertia_disc", "inertia_ring", "inertia_rectangle"}
+@pytest.mark.parametrize("scenario", sorted(catalog.catalog()))
+def test_each_cell_runs_or_says_why(scenario):
+    """tests/engine_support.py: refused in one line (the formula models by their spec's note, the shapes
+    above), or it runs; every variant supports exactly what the plain engine does."""
+    check_cell(get_engine("mujoco"), scenario, by_shape=REFUSED_SHAPES)
+    sc = catalog.get(scenario)
     for label in ALL:
         impl = get_engine(label)
         assert impl.label == label
-        for sc in catalog.catalog().values():
-            if sc.name in unsupported or sc.name.startswith("hard_"):
-                continue
-            assert impl.supports(sc.model, sc.name) is None, (label, sc.name)
+        assert impl.supports(sc.model, scenario) == get_engine("mujoco").supports(sc.model, scenario), label
 
 
 def test_version_and_settings_changed_from_defaults_are_recorded():

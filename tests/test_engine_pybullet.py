@@ -23,24 +23,16 @@ from pbm import scenario as catalog
 from pbm.errors import PbmError
 from pbm.registry import get as get_engine
 from comparisons.run import run_case
+from engine_support import check_cell
 
 pa = pytest.importorskip("adapters.pybullet_adapter")
 pb = pa.pb
 
 pytestmark = pytest.mark.engine
 
-UNSUPPORTED = {
-    "inertia_shell": "hollow",
-    "inertia_disc": "planar laminae",
-    "inertia_ring": "planar laminae",
-    "inertia_rectangle": "planar laminae",
-    "inertia_rod": "zero-radius",
-    "time_dilation": "not a physics-engine model",
-    "light_clock": "not a physics-engine model",
-    "stopwatch": "not a physics-engine model",
-    "center_of_mass": "not a physics-engine model",
-    "newton_second_law": "not a physics-engine model",
-}
+#: the shapes PyBullet refuses (docs/engines/pybullet.md), each with a word its reason must contain
+REFUSED_SHAPES = {"shell": "hollow", "disc": "planar laminae", "ring": "planar laminae",
+                  "rectangle": "planar laminae", "rod": "zero-radius"}
 G = 9.8  # m/s², the catalog's |g|
 
 
@@ -55,19 +47,11 @@ def _run(
 # -- what PyBullet can and cannot run -----------------------------------------------------------
 
 
-@pytest.mark.parametrize("scenario", sorted(UNSUPPORTED))
-def test_unsupported_cells_say_why(scenario):
-    rec = run_case(scenario, "pybullet")
-    assert rec["status"] == "unsupported"
-    assert UNSUPPORTED[scenario] in rec["reason"] and "\n" not in rec["reason"] and len(rec["reason"]) > 20
-
-
-def test_every_other_scenario_is_supported():
-    impl = get_engine("pybullet")
-    for sc in catalog.catalog().values():
-        if sc.name.startswith("hard_"):
-            continue
-        assert (impl.supports(sc.model, sc.name) is None) == (sc.name not in UNSUPPORTED), sc.name
+@pytest.mark.parametrize("scenario", sorted(catalog.catalog()))
+def test_each_cell_runs_or_says_why(scenario):
+    """tests/engine_support.py: refused in one line (the formula models by their spec's note, the shapes
+    above by their reason), or it runs."""
+    check_cell(get_engine("pybullet"), scenario, by_shape=REFUSED_SHAPES)
 
 
 def test_bad_schedule_is_a_one_line_input_error():

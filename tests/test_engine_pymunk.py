@@ -18,6 +18,7 @@ pymunk = pytest.importorskip("pymunk")
 from comparisons import theory  # noqa: E402
 from comparisons.evaluate import compute_truth  # noqa: E402
 from comparisons.run import run_case  # noqa: E402
+from engine_support import check_cell  # noqa: E402
 from models import rigid_body_2d as rb2  # noqa: E402
 from pbm import scenario as catalog  # noqa: E402
 from pbm.errors import PbmError  # noqa: E402
@@ -26,33 +27,10 @@ from reference_impl.rigid2d import rotation, thrusters_from, thrusters_on_at  # 
 
 pytestmark = pytest.mark.engine
 
-UNSUPPORTED = {
-    "particle_explosion": "planar",
-    "torque_free_stable": "planar",
-    "torque_free_tumbling": "planar",
-    "inertia_sphere": "planar",
-    "inertia_cylinder": "planar",
-    "inertia_capsule": "planar",
-    "inertia_shell": "planar",
-    "time_dilation": "not a physics-engine model",
-    "light_clock": "not a physics-engine model",
-    "stopwatch": "not a physics-engine model",
-    "center_of_mass": "not a physics-engine model",
-    "newton_second_law": "not a physics-engine model",
-}
-SUPPORTED = [
-    "free_fall",
-    "projectile",
-    "bouncing_ball",
-    "hovercraft_straight",
-    "hovercraft_turn",
-    "constant_torque_spin",
-    "inertia_disc",
-    "inertia_ring",
-    "inertia_rectangle",
-    "inertia_rod",
-    "inertia_box",
-]
+#: what pymunk refuses because it is planar (docs/engines/pymunk.md): the 3D models and the solids' moments
+PLANAR = "planar"
+REFUSED_MODELS = {"particle_system": PLANAR, "rigid_body_3d": PLANAR}
+REFUSED_SHAPES = {shape: PLANAR for shape in ("sphere", "cylinder", "capsule", "shell")}
 
 #: ‖J‖∞ of the rigid-body ODE y = (x, y, Ω, vx, vy, ω): the v̇ rows have |∂(R(Ω)Σf)/∂Ω|/m ≤ 2 N/kg (two
 #: 1 N engines at most on) plus k/m = 0.5 s⁻¹, the ω̇ row k/I ≤ 0.5 s⁻¹, the ẋ rows 1: ‖J‖∞ ≤ 2.5 s⁻¹.
@@ -104,20 +82,11 @@ def rigid2d_errors(req, res) -> dict[str, tuple[np.ndarray, slice]]:
 # -- what pymunk can and cannot run ------------------------------------------------------------
 
 
-@pytest.mark.parametrize("scenario", sorted(UNSUPPORTED))
-def test_unsupported_cells_say_why(scenario):
-    rec = run_case(scenario, "pymunk")
-    assert rec["status"] == "unsupported"
-    assert UNSUPPORTED[scenario] in rec["reason"] and "\n" not in rec["reason"] and len(rec["reason"]) > 20
-
-
-def test_supported_cells_are_exactly_the_planar_ones():
-    impl = get_engine("pymunk")
-    for sc in catalog.catalog().values():
-        if sc.name.startswith("hard_"):
-            continue
-        why = impl.supports(sc.model, sc.name)
-        assert (why is None) == (sc.name in SUPPORTED), (sc.name, why)
+@pytest.mark.parametrize("scenario", sorted(catalog.catalog()))
+def test_each_cell_runs_or_says_why(scenario):
+    """tests/engine_support.py: refused in one line (the formula models by their spec's note, the 3D models
+    and the solids as planar), or it runs."""
+    check_cell(get_engine("pymunk"), scenario, by_model=REFUSED_MODELS, by_shape=REFUSED_SHAPES)
 
 
 def test_a_z_component_is_refused_with_the_reason():
