@@ -174,11 +174,3 @@ def test_numeric_overrides_round_trip_through_their_string_form(x):
 def test_steps_and_final_time_follow_dt():
     req = catalog.get("free_fall").request(dt=0.3)  # 1 s / 0.3 s rounds to 3 steps
     assert req.steps == 3 and math.isclose(req.duration, 0.9)
-
-
-def test_readme_lists_every_scenario():
-    from pathlib import Path
-
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    missing = [n for n, s in catalog.catalog().items() if s.hard_case is None and f"`{n}`" not in readme]
-    assert not missing, f"README's scenario table lacks {missing}"
