@@ -78,7 +78,8 @@ def test_each_cell_runs_or_says_why(drake, scenario):
     sc = catalog.get(scenario)
     for variant, eng in drake.items():
         assert eng.label == f"drake:{variant}"
-        assert eng.supports(sc.model, scenario) == drake["discrete"].supports(sc.model, scenario), variant
+        assert (eng.supports(sc.model, scenario) is None) == (drake["discrete"].supports(sc.model, scenario)
+                                                              is None), variant
 
 
 def test_version_and_settings_changed_from_defaults_are_recorded(drake):

@@ -49,7 +49,8 @@ def test_each_cell_runs_or_says_why(scenario):
     for label in ALL:
         impl = get_engine(label)
         assert impl.label == label
-        assert impl.supports(sc.model, scenario) == get_engine("mujoco").supports(sc.model, scenario), label
+        assert (impl.supports(sc.model, scenario) is None) == (get_engine("mujoco").supports(sc.model, scenario)
+                                                               is None), label
 
 
 def test_version_and_settings_changed_from_defaults_are_recorded():

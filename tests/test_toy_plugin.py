@@ -1,4 +1,5 @@
-"""A model added by a plugin alone gets `pbm run`, a report section and a graded case (issue 10's proof).
+"""A model added by a plugin alone gets `pbm run` and a graded case, with an implementation of its own (issue 10's
+proof; tests/test_new_model.py shows a plugin model answered by the reference getting its report section).
 
 ``tests/fixtures/toy_model`` holds a module with a toy model spec (exponential decay), a toy
 implementation, the model's scenario, a student's answer and a rubric, plus a dist-info whose
@@ -15,8 +16,6 @@ import os
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
 
 TOY = Path(__file__).parent / "fixtures" / "toy_model"
 
@@ -54,16 +53,26 @@ def test_pbm_list_and_run_answer_for_the_plugin_model():
     assert check["metric"] == "x_error_max" and 0.75 < check["value"] / check["bound"] <= 0.8 + 1e-3
 
 
-def test_the_report_gets_a_section_and_a_convergence_order(tmp_path):
-    out = tmp_path / "report"
-    done = pbm("report", "--quick", "--scenarios", "toy_decay", "--engines", "toy", "--out", str(out),
-               "--executor", "serial")
-    assert done.returncode == 0, done.stderr[-2000:]
-    html = (out / "index.html").read_text(encoding="utf-8")
-    assert "A toy plugin model: exponential decay" in html and 'id="sc-toy_decay"' in html
-    results = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    (ladder,) = results["ladders"]
-    assert ladder["metric"] == "x_error_max" and ladder["fit"]["order"] == pytest.approx(1.0, abs=0.05)
+def test_the_toy_truth_against_an_ode_solution():
+    """The toy's truth x₀·e^(−kt) (its TruthCheck) against DOP853 on ẋ = −k·x at rtol 1e-12: agreement to 1e-10,
+    far above DOP853's error over 2 s of a decay (≈ 1e-12 relative) and far below the bound (1.5e-3)."""
+    import importlib.util
+
+    import numpy as np
+    from scipy.integrate import solve_ivp
+
+    from pbm.protocol import Request
+
+    loaded = importlib.util.spec_from_file_location("pbm_toy_model_here", TOY / "pbm_toy_model.py")
+    toy = importlib.util.module_from_spec(loaded)
+    loaded.loader.exec_module(toy)
+    for x0, k in [(1.0, 1.5), (-3.0, 0.1), (2.0, 10.0)]:
+        req = Request(scenario="toy", model="toy_decay", params={"x0": x0, "k": k}, dt=1e-3, steps=2000,
+                      sample_stride=10)
+        t = req.sample_times()
+        ode = solve_ivp(lambda _t, y, k=k: -k * y, (0.0, t[-1]), [x0], method="DOP853", rtol=1e-12, atol=1e-14,
+                        t_eval=t)
+        assert np.abs(toy.decay_truth(req).series["x"] - ode.y[0]).max() <= 1e-10 * abs(x0)
 
 
 def test_a_graded_case_of_the_plugin_model(tmp_path):
