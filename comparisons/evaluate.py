@@ -36,11 +36,6 @@ def evaluate(truth_name: str, request: Request, result: Result, truth: Truth | N
     metrics = spec.compute_metrics(request, values, result.trajectory, truth)
     if not truth.tolerances:
         raise ModelError(f"model {spec.name}: truth {truth_name} gives no tolerance, so nothing would be checked")
-    loose = unchecked(spec, truth)
-    if loose:
-        raise ModelError(f"{source_of(spec)}: model {spec.name}: truth {truth_name} bounds no {', '.join(loose)},"
-                         f" and the metric does not say why it is not checked: add a Tolerance for it to the"
-                         f" truth, or informational=\"why it is shown, not checked\" to Metric({loose[0]!r}, …)")
     checks = []
     for name, tol in truth.tolerances.items():
         if name not in metrics:
@@ -49,6 +44,12 @@ def evaluate(truth_name: str, request: Request, result: Result, truth: Truth | N
         v = metrics[name]
         checks.append({"metric": name, "value": v, "bound": tol.bound,
                        "passed": bool(math.isfinite(v) and v <= tol.bound), "why": tol.why})
+    loose = unchecked(spec, truth)
+    if loose:
+        raise ModelError(f"{source_of(spec)}: model {spec.name}: truth {truth_name} bounds no {', '.join(loose)},"
+                         f" and {'the metric does' if len(loose) == 1 else 'these metrics do'} not say why it is"
+                         f" not checked: add a Tolerance for it to the truth, or informational=\"why it is shown,"
+                         f" not checked\" to Metric({loose[0]!r}, …)")
     return {
         "values": to_jsonable(values),
         "truth": to_jsonable(truth.values),

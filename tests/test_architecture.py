@@ -97,3 +97,15 @@ def test_a_model_module_names_no_other_model():
             continue
         others = set(pattern.findall(f.read_text(encoding="utf-8"))) - {name} - set(spec.params)
         assert not others, f"models/{name}.py names {sorted(others)}"
+
+
+def test_the_docs_adding_a_model_names_what_exists():
+    """docs/architecture.md's "Adding a model" is the tested path: every file and folder it names (a
+    backticked path without placeholders) exists, the toy model first, and the test that walks it is named."""
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    section = text.split("## Adding a model", 1)[1].split("\n## ", 1)[0]
+    paths = [p for p in re.findall(r"`([\w./-]+/[\w./-]*)`", section) if "<" not in p and "my_" not in p]
+    assert paths and paths[0] == "tests/fixtures/toy_model", paths
+    missing = [p for p in paths if not (ROOT / p).exists()]
+    assert not missing, missing
+    assert "tests/test_new_model.py" in paths and "tests/fixtures/model_template" in paths

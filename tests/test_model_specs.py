@@ -1,21 +1,24 @@
 """Every registered model spec against the rules of :mod:`pbm.model`, and the catalog against the specs.
 
-1. Each spec is fit to register (:func:`pbm.model.problems` finds nothing), and every lecture model is
-   registered.
+1. Each spec is fit to register (:func:`pbm.model.problems` finds nothing), every spec module of ``models/``
+   is registered and none is broken (a broken one is left out so the rest works: the suite must see it).
 2. Each catalog scenario's truth (and its primary metric and hard-case kind, where it names them) is one
    of its model's.
 3. On each catalog scenario the reference's result meets its model's output contract, its record is
    ``ok``, and every tolerance of the truth bounds one of the model's metrics (for a hard case run over
    a parameter, at every value).  Time-stepped scenarios are run for a few dozen steps: this is about
    shapes and names, not accuracy (tests/test_truths.py runs the catalog at its defaults).
-4. Misses fail loudly: a spec without metrics is refused by the rule checker and at registration; a
-   truth without tolerances, a tolerance on a metric the model does not compute, and a result missing an
-   output are errors or failed records, never passes.
+4. Misses fail loudly: a spec without metrics (or doc, example, time_stepped with a trajectory) is refused by
+   the rule checker, with the file and what to add, and left out at registration while the rest keeps
+   working; a module that fails to import likewise, with its file and line; a truth without tolerances, a
+   tolerance on a metric the model does not compute, and a result missing an output are errors or failed
+   records, never passes.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any, ClassVar
 
@@ -26,21 +29,30 @@ from comparisons.run import run_job
 from pbm import registry
 from pbm import scenario as catalog
 from pbm.contract import ContractError, check_result
-from pbm.errors import ModelError, PbmError
-from pbm.model import Metric, ModelSpec, Shape, Tolerance, Truth, problems
+from pbm.errors import ModelError
+from pbm.model import DocExample, Metric, ModelSpec, Shape, Tolerance, Truth, problems
 from pbm.protocol import Implementation, Request, Result
 
 SPECS = registry.models()
 SCENARIOS = catalog.catalog()
-LECTURE_MODELS = {"time_dilation", "light_clock", "stopwatch", "newton", "center_of_mass", "inertia",
-                  "particle", "particle_system", "bouncing_ball", "rigid_body_3d", "rigid_body_2d"}
+ROOT = Path(__file__).resolve().parents[1]
 STEPS = 40  # steps of a time-stepped scenario in these checks
 
 
 # -- 1. every spec is fit to register -----------------------------------------------------------------
 
-def test_every_lecture_model_is_registered():
-    assert LECTURE_MODELS <= set(SPECS), LECTURE_MODELS - set(SPECS)
+def test_every_spec_module_is_registered_and_none_is_broken():
+    """What models/ holds, by rule: each module that defines SPEC (models/common.py and its like define
+    none) is a registered model; nothing is left out as broken."""
+    import importlib
+
+    declared = set()
+    for f in sorted((ROOT / "models").glob("*.py")):
+        module = importlib.import_module(f"models.{f.stem}")
+        if isinstance(getattr(module, "SPEC", None), ModelSpec):
+            declared.add(module.SPEC.name)
+    assert declared and declared <= set(SPECS), declared - set(SPECS)
+    assert registry.broken_models() == {}
 
 
 @pytest.mark.parametrize("name", sorted(SPECS))
@@ -52,8 +64,6 @@ def test_spec_has_no_problems(name):
         assert m.unit and m.doc, (name, m.name)
     if spec.primary is not None:
         assert spec.time_stepped and spec.metric(spec.primary[0]) is not None and spec.primary[1] > 0
-    for key in spec.trajectory:
-        assert spec.time_stepped, f"{name}: a trajectory ({key}) needs a time-stepped model"
 
 
 # -- 2. the catalog names what its models have ----------------------------------------------------------
@@ -120,13 +130,18 @@ class Throwaway(ModelSpec):
     name = "throwaway_without_metrics"
     title = "a throwaway model"
     lecture = "0"
+    doc = "### `throwaway_without_metrics` — a throwaway model\n"
+    example = DocExample("free_fall")
     values: ClassVar = {"x": Shape((), "m", "the answer")}
     truths: ClassVar = {"exact": _truth}
 
 
+HERE = "tests/test_model_specs.py: model throwaway_without_metrics: "
+
+
 def test_a_spec_without_metrics_is_rejected_by_the_rule_checker():
     found = problems(Throwaway())
-    assert any("declares no metrics" in p for p in found), found
+    assert found == [HERE + "declares no metrics, so nothing could be checked: add metrics = (Metric(...),)"]
     with_metrics = type("WithMetrics", (Throwaway,), {
         "metrics": (Metric("x_error", "m", "|x − x_true|", lambda i: abs(i.values["x"] - i.truth.values["x"])),)})
     assert problems(with_metrics()) == []  # the metric was the only thing missing
@@ -134,23 +149,62 @@ def test_a_spec_without_metrics_is_rejected_by_the_rule_checker():
     assert any("primary metric" in p for p in problems(bad_primary()))
 
 
-def test_the_registry_refuses_a_spec_without_metrics(monkeypatch):
+@pytest.mark.parametrize("change, message", [
+    ({"doc": ""}, "doc is missing or does not begin with its heading: add doc = \"\"\"### `throwaway_without_metrics`"),
+    ({"example": None}, "example is missing: add example = DocExample(\"<one of its scenarios>\", dt, duration)"),
+    ({"trajectory": {"t": Shape(("k",), "s", "sample times")}},
+     "declares a trajectory or a primary metric but not time_stepped: add time_stepped = True"),
+    ({"truth_checks": {"oracle": None}}, "truth_checks names 'oracle', which is not one of its truths (exact)"),
+])
+def test_each_rule_names_the_file_and_what_to_add(change, message):
+    metric = Metric("x_error", "m", "|x − x_true|", lambda i: 0.0)
+    spec = type("Fine", (Throwaway,), {"metrics": (metric,), **change})()
+    found = problems(spec)
+    assert len(found) == 1 and found[0].startswith(HERE + message), found
+
+
+def with_entries(monkeypatch, *extra: SimpleNamespace) -> None:
     real = registry.entry_points
-    plugin = SimpleNamespace(name="throwaway", load=lambda: Throwaway)
 
     def entry_points(group: str):
         found = list(real(group=group))
-        return [*found, plugin] if group == registry.MODEL_GROUP else found
+        return [*found, *extra] if group == registry.MODEL_GROUP else found
 
     monkeypatch.setattr(registry, "entry_points", entry_points)
     registry.models.cache_clear()
+
+
+def test_a_broken_spec_is_left_out_and_the_rest_keeps_working(monkeypatch):
+    with_entries(monkeypatch, SimpleNamespace(name="throwaway", value="tests:Throwaway", load=lambda: Throwaway))
     try:
-        with pytest.raises(PbmError, match="entry throwaway: model throwaway_without_metrics declares no metrics"):
-            registry.models()
+        assert set(registry.models()) == set(SPECS)  # the lecture's models all there
+        assert registry.broken_models() == {"throwaway_without_metrics": HERE + "declares no metrics, so nothing"
+                                            " could be checked: add metrics = (Metric(...),)"}
+        with pytest.raises(ModelError, match="model throwaway_without_metrics is broken, so it is left out"):
+            registry.model("throwaway_without_metrics")
+        assert run_job({"scenario": "free_fall", "engine": "reference", "duration": 0.01})["passed"]
     finally:
         monkeypatch.undo()
         registry.models.cache_clear()
-    assert set(registry.models()) == set(SPECS)
+    assert set(registry.models()) == set(SPECS) and registry.broken_models() == {}
+
+
+def test_a_model_module_that_fails_to_import_is_named_with_its_line(monkeypatch, tmp_path):
+    (tmp_path / "broken_model_plugin.py").write_text("SPEC = {}['oops']  # a KeyError at import\n", encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+
+    def load():
+        import broken_model_plugin  # noqa: F401 - raises
+
+    with_entries(monkeypatch, SimpleNamespace(name="broken_plugin", value="broken_model_plugin:SPEC", load=load))
+    try:
+        (why,) = registry.broken_models().values()
+        assert why.startswith("pbm.models entry broken_plugin (broken_model_plugin:SPEC) cannot be loaded: KeyError:")
+        assert why.endswith(f"(at {tmp_path / 'broken_model_plugin.py'}:1)"), why
+        assert set(registry.models()) == set(SPECS)
+    finally:
+        monkeypatch.undo()
+        registry.models.cache_clear()
 
 
 def _free_fall() -> tuple[Request, Result]:
