@@ -23,8 +23,8 @@ def answers_restored():
 
 def test_the_documented_example_runs_and_is_semi_implicit_euler(answers_restored):
     """The code in answers' docstring, run as written: it registers itself and answers as its comments say."""
-    code = re.search(r"::\n\n(.*)", reference_impl.answers.__doc__, re.S).group(1)
-    exec(compile("\n".join(line[8:] for line in code.splitlines()), "answers.__doc__", "exec"), {})
+    code = re.search(r"::\n\n(.*)", reference_impl.answers.__doc__, re.DOTALL).group(1)
+    exec(compile(  # noqa: S102 - the documented example, run as written"\n".join(line[8:] for line in code.splitlines()), "answers.__doc__", "exec"), {})
     req = Request(scenario="spring", model="damped_spring", params={"x0": 1.0, "v0": 0.0, "k": 4.0, "c": 0.4,
                                                                      "mass": 1.0}, dt=0.01, steps=3, sample_stride=1)
     res = registry.get("reference").run(req)
@@ -84,5 +84,6 @@ class Failing(Implementation):
 
 def test_a_failure_names_the_file_and_line_it_arose_at():
     rec = run_job({"scenario": "free_fall", "engine": Failing(), "duration": 0.01})
-    line = next(i for i, t in enumerate(open(__file__, encoding="utf-8"), 1) if '{}["x0"]' in t)
+    lines = open(__file__, encoding="utf-8").read().splitlines()  # noqa: SIM115
+    line = next(i for i, t in enumerate(lines, 1) if '{}["x0"]' in t)
     assert rec["status"] == "failed" and rec["reason"] == f"KeyError: 'x0' (at tests/test_reference_answers.py:{line})"
