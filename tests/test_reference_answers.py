@@ -24,7 +24,8 @@ def answers_restored():
 def test_the_documented_example_runs_and_is_semi_implicit_euler(answers_restored):
     """The code in answers' docstring, run as written: it registers itself and answers as its comments say."""
     code = re.search(r"::\n\n(.*)", reference_impl.answers.__doc__, re.DOTALL).group(1)
-    exec(compile(  # noqa: S102 - the documented example, run as written"\n".join(line[8:] for line in code.splitlines()), "answers.__doc__", "exec"), {})
+    source = "\n".join(line[8:] for line in code.splitlines())
+    exec(compile(source, "answers.__doc__", "exec"), {})  # noqa: S102 - the documented example, as written
     req = Request(scenario="spring", model="damped_spring", params={"x0": 1.0, "v0": 0.0, "k": 4.0, "c": 0.4,
                                                                      "mass": 1.0}, dt=0.01, steps=3, sample_stride=1)
     res = registry.get("reference").run(req)
