@@ -105,9 +105,9 @@ class Tolerance:
     A bound is a rounding allowance — ``ulps`` units in the last place of ``scale`` (in the metric's unit:
     1 for a relative metric, ``1/EPS`` for a metric counted in ulps), :attr:`rounding` — plus what the
     lecture scheme's own error may be.  That second part must be used: at a scenario's step the scheme's
-    error reaches at least ``reach`` of the bound (:data:`REACH` unless the bound says otherwise and why).
-    A bound that is all rounding (``ulps`` and ``scale`` account for it) is exact but for rounding, and the
-    scheme may be exact.  tests/test_bounds.py holds every bound of every model to this.
+    error reaches at least ``reach`` of it, ``error + rounding ≥ reach·(bound − rounding)`` (:data:`REACH`
+    unless the bound says otherwise and why).  A bound that is all rounding is exact but for rounding, and
+    the scheme may be exact.  tests/test_bounds.py holds every bound of every model to this.
     """
 
     bound: float

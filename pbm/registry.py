@@ -136,11 +136,7 @@ def broken_models() -> dict[str, str]:
     return dict(_load_models()[1])
 
 
-def _clear() -> None:
-    _load_models.cache_clear()
-
-
-models.cache_clear = _clear  # type: ignore[attr-defined]  # as when models() itself was cached
+models.cache_clear = _load_models.cache_clear  # type: ignore[attr-defined]  # as when models() was cached
 
 
 def model(name: str) -> ModelSpec:

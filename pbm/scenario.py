@@ -344,7 +344,7 @@ _FIELD_HINTS = {
 }
 
 
-def _describe(err: dict[str, Any], text: str, fields: str) -> tuple[tuple[str, ...], str]:
+def _describe(err: dict[str, Any], fields: str) -> tuple[tuple[str, ...], str]:
     """(field, what is wrong and what to do) of one pydantic error."""
     error = (err.get("ctx") or {}).get("error")
     if isinstance(error, FieldProblem):
@@ -376,7 +376,7 @@ def load_file(path: str | Path) -> Scenario:
         scenario = Scenario.model_validate({**data, "path": str(path)})
     except ValidationError as exc:
         fields = ", ".join(f for f in Scenario.model_fields if f != "path")
-        loc, what = _describe(exc.errors()[0], text, fields)
+        loc, what = _describe(exc.errors()[0], fields)
         line = _line_of(text, loc)
         at = f" line {line}" if line else ""
         raise ScenarioError(f"{path.name}{at}: {'.'.join(loc)} {what}" if what.startswith(("is ", "must "))
@@ -388,7 +388,9 @@ def load_file(path: str | Path) -> Scenario:
     return scenario
 
 
-def _load_catalog() -> tuple[dict[str, Scenario], dict[str, str]]:
+@cache
+def _catalog() -> tuple[dict[str, Scenario], dict[str, str]]:
+    """(the scenarios that load, by name; the files that do not, by stem → their error)."""
     dirs = [catalog_dir(), *(Path(s.scenario_dir) for s in registry.models().values() if s.scenario_dir)]
     files = sorted((f for d in dirs for f in d.glob("*.toml")), key=lambda f: f.name)
     out: dict[str, Scenario] = {}
@@ -410,11 +412,6 @@ def _load_catalog() -> tuple[dict[str, Scenario], dict[str, str]]:
             continue
         out[sc.name], where[sc.name] = sc, f
     return out, broken
-
-
-@cache
-def _catalog() -> tuple[dict[str, Scenario], dict[str, str]]:
-    return _load_catalog()
 
 
 def catalog() -> dict[str, Scenario]:

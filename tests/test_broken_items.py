@@ -14,22 +14,12 @@ import shutil
 from pathlib import Path
 
 import pytest
+from test_cli import run_cli as cli
 
 from pbm import scenario as catalog
-from pbm.cli import main
 from pbm.errors import ScenarioError
 
 GOOD = (catalog.catalog_dir() / "free_fall.toml").read_text(encoding="utf-8")
-
-
-def cli(capsys, *args: str) -> tuple[int, str, str]:
-    try:
-        main(list(args))
-        code = 0
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture
@@ -95,7 +85,7 @@ def test_each_error_names_the_file_the_line_the_field_and_the_fix(tmp_path, old,
 
 
 def test_a_missing_field_says_what_to_add(tmp_path):
-    text = re.sub(r'^title = .*\n', "", GOOD, flags=re.M)
+    text = re.sub(r'^title = .*\n', "", GOOD, flags=re.MULTILINE)
     with pytest.raises(ScenarioError, match=r"^bad\.toml: title is missing: add title = …$"):
         catalog.load_file(write(tmp_path, text))
 
