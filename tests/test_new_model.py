@@ -7,10 +7,11 @@ module in ``pbm.reference`` — the plugin's packaging, which a model inside thi
 ``pyproject.toml`` as it stands.  Then, with the plugin on ``PYTHONPATH`` in a subprocess, found through
 ``importlib.metadata`` as an installed plugin:
 
-1. ``pbm list``, ``pbm run`` and ``pbm report --quick`` (restricted to the model) answer for it;
+1. ``pbm list``, ``pbm run`` and ``pbm report --quick`` (restricted to the model) answer for it (run by the
+   command line's entry point, ``pbm.cli.main``, in one interpreter);
 2. the suite's model-generic tests — every test of ``tests/`` parametrized by model or scenario, selected by
    the model's name — pass on it: a hand-kept list of models, scenarios or engines anywhere in them fails
-   there, and the failure names the test and its file;
+   there, and the failure names the test and its file (shown on such a test, run with them);
 3. the files a new reference-only model needs are counted from what the template had to write, each shown
    necessary (without it a named check fails): 4, its spec, its reference function, its scenario and its
    test;
@@ -90,20 +91,46 @@ def run(plugin: Plugin, *args: str, timeout: int = 300) -> subprocess.CompletedP
 
 # -- 1. the commands ------------------------------------------------------------------------------------------
 
+#: runs ``pbm`` commands in one interpreter, as the console script does (pbm.cli.main), each one's exit
+#: status and output kept: one start-up for all of them
+COMMANDS = """
+import contextlib, io, json, sys
+from pbm.cli import main
+done = []
+for args in json.loads(sys.argv[1]):
+    out, err, code = io.StringIO(), io.StringIO(), 0
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            main(args)
+        except SystemExit as exc:
+            code = int(exc.code or 0)
+    done.append({"code": code, "stdout": out.getvalue(), "stderr": err.getvalue()})
+print(json.dumps(done))
+"""
+
+
+def pbm(plugin: Plugin, *commands: list[str]) -> list[dict]:
+    proc = run(plugin, "-c", COMMANDS, json.dumps(list(commands)))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.splitlines()[-1])
+
+
 def test_pbm_list_run_and_the_quick_report_answer_for_it(plugin, tmp_path):
     assert plugin.name not in registry.models()  # this process has no plugin on its path
-    listed = run(plugin, "-m", "pbm.cli", "list", "--json")
-    assert listed.returncode == 0, listed.stderr
-    entries = json.loads(listed.stdout)
+    out = tmp_path / "report"
+    listed, done, made = pbm(plugin, ["list", "--json"], ["run", plugin.scenario, "--json"],
+                             ["report", "--quick", "--scenarios", plugin.scenario, "--engines", "reference",
+                              "--out", str(out), "--executor", "serial"])
+    assert listed["code"] == 0, listed["stderr"]
+    entries = json.loads(listed["stdout"])
     assert [e for e in entries if e["status"] == "broken"] == []
     (mine,) = [e for e in entries if e["name"] == plugin.scenario]
     assert mine["model"] == plugin.name and mine["engines"]["reference"] is None
     refused = {e: why for e, why in mine["engines"].items() if e != "reference"}
     assert refused and all(why and f"the {plugin.name} model" in why for why in refused.values()), refused
 
-    done = run(plugin, "-m", "pbm.cli", "run", plugin.scenario, "--json")
-    assert done.returncode == 0, done.stderr
-    rec = json.loads(done.stdout)
+    assert done["code"] == 0, done["stderr"]
+    rec = json.loads(done["stdout"])
     assert rec["status"] == "ok" and rec["passed"] and [c["metric"] for c in rec["checks"]] == ["x_error_max",
                                                                                                   "v_error_max"]
     # semi-implicit Euler's error is its leading term to O(dt): 1/1.25 of the bound's leading part, less the
@@ -111,10 +138,7 @@ def test_pbm_list_run_and_the_quick_report_answer_for_it(plugin, tmp_path):
     assert all(0.65 < c["value"] / c["bound"] < 0.8 for c in rec["checks"]), rec["checks"]
     assert "x_error_final" in rec["metrics"]  # informational: shown, not checked
 
-    out = tmp_path / "report"
-    made = run(plugin, "-m", "pbm.cli", "report", "--quick", "--scenarios", plugin.scenario, "--engines",
-               "reference", "--out", str(out), "--executor", "serial")
-    assert made.returncode == 0, made.stderr[-2000:]
+    assert made["code"] == 0, made["stderr"][-2000:]
     html = (out / "index.html").read_text(encoding="utf-8")
     assert "A damped harmonic oscillator (the model template)" in html and f'id="sc-{plugin.scenario}"' in html
     (ladder,) = json.loads((out / "results.json").read_text(encoding="utf-8"))["ladders"]
@@ -129,8 +153,7 @@ def generic_run(plugin: Plugin, tmp_path: Path, *paths: Path) -> dict[str, dict[
     xml = tmp_path / "generic.xml"
     done = run(plugin, "-m", "pytest", "-q", "-p", "no:cacheprovider", "--rootdir", str(ROOT),
                "-c", str(ROOT / "pyproject.toml"), "-o", "junit_family=xunit1", "-k", plugin.name,
-               f"--junitxml={xml}", *map(str, paths),
-               timeout=600)
+               f"--junitxml={xml}", *map(str, paths), timeout=600)
     assert xml.exists(), done.stdout[-3000:] + done.stderr[-3000:]
     out: dict[str, dict[str, list[str]]] = {}
     for case in ET.parse(xml).getroot().iter("testcase"):
@@ -141,10 +164,28 @@ def generic_run(plugin: Plugin, tmp_path: Path, *paths: Path) -> dict[str, dict[
     return out
 
 
-def test_the_suites_model_generic_tests_pass_on_it(plugin, tmp_path):
-    results = generic_run(plugin, tmp_path, ROOT / "tests", plugin.root / "tests")
+#: a test that keeps the list the engine tests once kept, run with the suite's to show what it finds
+HAND_KEPT = """import pytest
+from pbm import scenario as catalog
+
+KNOWN = {"free_fall", "projectile"}
+
+
+@pytest.mark.parametrize("name", sorted(catalog.catalog()))
+def test_every_scenario_is_a_known_one(name):
+    assert name in KNOWN, name
+"""
+
+
+def test_the_suites_model_generic_tests_pass_on_it_and_a_hand_kept_list_fails_named(plugin, tmp_path):
+    listed = tmp_path / "demo" / "test_hand_kept.py"
+    listed.parent.mkdir()
+    listed.write_text(HAND_KEPT, encoding="utf-8")
+    results = generic_run(plugin, tmp_path, ROOT / "tests", plugin.root / "tests", listed)
     failed = {f: r["failed"] for f, r in results.items() if r.get("failed")}
-    assert not failed, f"a model-generic test fails on a new model (a hand-kept list?): {failed}"
+    demo = {f: names for f, names in failed.items() if f.endswith("test_hand_kept.py")}
+    assert list(demo.values()) == [[f"test_every_scenario_is_a_known_one[{plugin.scenario}]"]], failed
+    assert failed == demo, f"a model-generic test fails on a new model (a hand-kept list?): {failed}"
     ran = {f.rpartition("/")[2] for f, r in results.items() if r.get("passed")}
     # the tests written to be model-generic ran on it: the bounds and truths, the specs, every engine's cells
     # (skipped where its engine is not installed), and the model's own test
@@ -152,19 +193,6 @@ def test_the_suites_model_generic_tests_pass_on_it(plugin, tmp_path):
     ran_or_skipped = ran | {f.rpartition("/")[2] for f, r in results.items() if r.get("skipped")}
     assert {"test_bounds.py", "test_model_specs.py", f"test_{plugin.name}.py"} <= ran, sorted(ran)
     assert engines <= ran_or_skipped, sorted(engines - ran_or_skipped)
-
-
-def test_a_hand_kept_list_fails_there_and_is_named(plugin, tmp_path):
-    """The mechanism of the test above, shown on a test that keeps the list the engine tests once kept."""
-    listed = tmp_path / "test_hand_kept.py"
-    listed.write_text("import pytest\nfrom pbm import scenario as catalog\n\nKNOWN = {'free_fall', 'projectile'}\n\n\n"
-                      "@pytest.mark.parametrize('name', sorted(catalog.catalog()))\n"
-                      "def test_every_scenario_is_a_known_one(name):\n    assert name in KNOWN, name\n",
-                      encoding="utf-8")
-    results = generic_run(plugin, tmp_path, listed)
-    (module,) = results
-    assert module.endswith("test_hand_kept.py") and results[module] == {
-        "failed": [f"test_every_scenario_is_a_known_one[{plugin.scenario}]"]}
 
 
 # -- 3. four files ----------------------------------------------------------------------------------------------
