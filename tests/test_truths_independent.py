@@ -43,50 +43,61 @@ def rounding_of(x0, v0, g, t) -> float:
     return 4 * EPS * float(np.max(np.abs(x0) + np.abs(v0) * np.max(t) + 0.5 * np.abs(g) * np.max(t) ** 2))
 
 
-def particle_requests():
-    out = [SCENARIOS[n].request() for n in sorted(SCENARIOS) if SCENARIOS[n].model == "particle"]
-    assert out, "the catalog has particle scenarios"
+def catalog_requests(model: str) -> list[Request]:
+    out = [SCENARIOS[n].request() for n in sorted(SCENARIOS) if SCENARIOS[n].model == model]
+    assert out, f"the catalog has {model} scenarios"
     return out
+
+
+def check_parabola(req: Request) -> None:
+    p, t = req.params, req.sample_times()
+    tr = registry.model("particle").truth("parabola", req)
+    xs, vs = exact_parabola(p["x0"], p["v0"], p["g"], t)
+    tol = rounding_of(p["x0"], p["v0"], p["g"], t)
+    assert np.abs(tr.series["position"] - np.array(xs, dtype=float)).max() <= tol
+    assert np.abs(tr.series["velocity"] - np.array(vs, dtype=float)).max() <= tol
+    # x'' = g by DOP853: exact for a quadratic but for its own rounding (rtol 1e-13 of the state's size)
+    g = np.asarray(p["g"], dtype=float)
+    ode = solve_ivp(lambda _t, y, g=g: np.concatenate([y[3:], g]), (0.0, float(t[-1])),
+                    np.concatenate([p["x0"], p["v0"]]), method="DOP853", rtol=1e-13, atol=1e-13, t_eval=t)
+    size = 1.0 + float(np.abs(ode.y).max())
+    assert np.abs(tr.series["position"] - ode.y[:3].T).max() <= 1e-10 * size
+
+
+def check_explosion(req: Request) -> None:
+    p, T = req.params, req.duration
+    tr = registry.model("particle_system").truth("explosion", req)
+    exact = [exact_parabola(p["x0"], v, p["g"], [T])[0][0] for v in p["initial_velocities"]]
+    tol = rounding_of(p["x0"], np.abs(p["initial_velocities"]).max(axis=0), p["g"], [T])
+    assert np.abs(np.array(tr.values["final_positions"]) - np.array(exact, dtype=float)).max() <= tol
+    mean = [sum(x[i] for x in exact) / len(exact) for i in range(3)]
+    # the mean of n doubles: n more roundings of the largest position (Higham's γₙ)
+    assert np.abs(np.array(tr.values["final_position"]) - np.array(mean, dtype=float)).max() <= \
+        tol + len(exact) * EPS * float(np.abs(np.array(exact, dtype=float)).max())
 
 
 @settings(max_examples=25, deadline=None, derandomize=True, database=None)
 @given(vec3, vec3, vec3, st.floats(1e-3, 10.0))
 def test_parabola_against_exact_rationals_and_an_ode_solution(x0, v0, g, duration):
-    spec = registry.model("particle")
-    reqs = [*particle_requests(), Request(scenario="random", model="particle", dt=duration / 50, steps=50, sample_stride=1,
-                                          params={"x0": x0, "v0": v0, "g": g, "mass": 1.0})]
-    for req in reqs:
-        p, t = req.params, req.sample_times()
-        tr = spec.truth("parabola", req)
-        xs, vs = exact_parabola(p["x0"], p["v0"], p["g"], t)
-        tol = rounding_of(p["x0"], p["v0"], p["g"], t)
-        assert np.abs(tr.series["position"] - np.array(xs, dtype=float)).max() <= tol
-        assert np.abs(tr.series["velocity"] - np.array(vs, dtype=float)).max() <= tol
-        # x'' = g by DOP853: exact for a quadratic but for its own rounding (rtol 1e-13 of the state's size)
-        g = np.asarray(p["g"], dtype=float)
-        ode = solve_ivp(lambda _t, y, g=g: np.concatenate([y[3:], g]), (0.0, float(t[-1])),
-                        np.concatenate([p["x0"], p["v0"]]), method="DOP853", rtol=1e-13, atol=1e-13, t_eval=t)
-        size = 1.0 + float(np.abs(ode.y).max())
-        assert np.abs(tr.series["position"] - ode.y[:3].T).max() <= 1e-10 * size
+    """On random launches (50 steps), and on the catalog's (test_the_catalogs_kinematic_truths_too)."""
+    check_parabola(Request(scenario="random", model="particle", dt=duration / 50, steps=50, sample_stride=1,
+                           params={"x0": x0, "v0": v0, "g": g, "mass": 1.0}))
 
 
 @settings(max_examples=10, deadline=None, derandomize=True, database=None)
 @given(vec3, st.lists(vec3, min_size=1, max_size=20), vec3)
 def test_explosion_against_exact_rationals(x0, velocities, g):
-    spec = registry.model("particle_system")
-    reqs = [SCENARIOS[n].request() for n in sorted(SCENARIOS) if SCENARIOS[n].model == "particle_system"]
-    params = {**reqs[0].params, "x0": x0, "initial_velocities": velocities, "g": g, "n": len(velocities)}
-    reqs.append(Request(scenario="random", model="particle_system", params=params, dt=0.02, steps=50, sample_stride=1))
-    for req in reqs:
-        p, T = req.params, req.duration
-        tr = spec.truth("explosion", req)
-        exact = [exact_parabola(p["x0"], v, p["g"], [T])[0][0] for v in p["initial_velocities"]]
-        tol = rounding_of(p["x0"], np.abs(p["initial_velocities"]).max(axis=0), p["g"], [T])
-        assert np.abs(np.array(tr.values["final_positions"]) - np.array(exact, dtype=float)).max() <= tol
-        mean = [sum(x[i] for x in exact) / len(exact) for i in range(3)]
-        # the mean of n doubles: n more roundings of the largest position (Higham's γₙ)
-        assert np.abs(np.array(tr.values["final_position"]) - np.array(mean, dtype=float)).max() <= \
-            tol + len(exact) * EPS * float(np.abs(np.array(exact, dtype=float)).max())
+    """On random clouds, and on the catalog's (test_the_catalogs_kinematic_truths_too)."""
+    params = {**catalog_requests("particle_system")[0].params, "x0": x0, "initial_velocities": velocities,
+              "g": g, "n": len(velocities)}
+    check_explosion(Request(scenario="random", model="particle_system", params=params, dt=0.02, steps=50,
+                            sample_stride=1))
+
+
+@pytest.mark.parametrize("model, check", [("particle", check_parabola), ("particle_system", check_explosion)])
+def test_the_catalogs_kinematic_truths_too(model, check):
+    for req in catalog_requests(model):
+        check(req)
 
 
 def flip_requests():
