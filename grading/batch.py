@@ -9,7 +9,9 @@ Output folder::
     OUT/submissions/ID/results.json     that submission's Gradescope results.json
     OUT/submissions/ID/result.json      the full report (with the fingerprint used to resume)
 
-A submission whose ``result.json`` carries the same fingerprint (its files, the rubric, the grader's
+``ID`` is short, safe and unique (:func:`submission_ids`), whatever the submissions are called.  A submission
+refused at admission (:mod:`grading.admission`) gets its own result, page and row saying why; the batch goes
+on.  A submission whose ``result.json`` carries the same fingerprint (its files, the rubric, the grader's
 version) is not graded again.  Each submission's files are written as soon as it is graded; the batch
 files at most a second later (every :data:`FLUSH_EVERY_S`) and at the end, even of an interrupted batch,
 so its outputs are consistent for what is done.
@@ -17,12 +19,17 @@ so its outputs are consistent for what is done.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import signal
 import tempfile
+import threading
 import time
 import traceback
+from collections import Counter
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,31 +37,70 @@ from typing import Any
 from pbm.errors import PbmError
 from pbm.executor import run_all
 
-from . import gradebook, gradescope, sandbox
+from . import admission, gradebook, gradescope, neutral, sandbox, session
 from .grade import failed_report, grade_submission, submission_fingerprint
 from .plan import Plan
-from .submission import locate
 
 #: the batch files (gradebook.csv, results.json, index.html) are rewritten at most this often while a batch runs, s
 FLUSH_EVERY_S = 1.0
+#: the longest id: a folder name any file system takes, a readable gradebook cell
+ID_CHARS = 48
+_SAFE = frozenset(b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._-")
+
+
+def _safe(name: bytes) -> str:
+    """Letters, digits, '.', '_' and '-' only (any other byte: '_'), not starting with '.' or '-'."""
+    out = bytes(b if b in _SAFE else 0x5F for b in name) or b"_"
+    if out[:1] in (b".", b"-"):
+        out = b"_" + out[1:]
+    return out.decode("ascii")
 
 
 def submission_ids(paths: list[str]) -> list[str]:
-    """Short unique names: the file or folder name, with parent folders added until unique."""
-    parts = [Path(os.path.abspath(p)).parts for p in paths]
+    """Ids that cannot collide, stable across reruns of the same batch, short enough for any file system.
+
+    Each is the submission's name (file or folder, without ``.py``), with parent folders added while two are
+    equal ignoring case and adding one tells more of them apart; then made safe (:func:`_safe`) and at most :data:`ID_CHARS` long.  Where that changed
+    the name, or two ids are still equal ignoring case (a case-insensitive file system would give them one
+    folder), eight hex digits of the sha256 of its absolute path are appended; the same path given twice gets
+    ``-2``, ``-3``, ….
+    """
+    parts = [os.fsencode(os.path.abspath(p)).split(b"/")[1:] or [b""] for p in paths]
+
+    def name(i: int, d: int) -> bytes:
+        return b"-".join(parts[i][-d:]).removesuffix(b".py") or b"_"
+
     depth = [1] * len(paths)
-    while True:
-        names = ["-".join(pp[-d:]).removesuffix(".py") for pp, d in zip(parts, depth)]
-        dup = {n for n in names if names.count(n) > 1}
-        if not dup:
-            return [n.replace(os.sep, "-").replace(" ", "_") for n in names]
-        grown = False
-        for i, n in enumerate(names):
-            if n in dup and depth[i] < len(parts[i]):
-                depth[i] += 1
-                grown = True
-        if not grown:
-            return [f"{n}-{i}" for i, n in enumerate(names)]
+    grew = True
+    while grew:  # each group of names equal ignoring case grows a folder if that tells some of them apart
+        grew = False
+        groups: dict[bytes, list[int]] = {}
+        for i in range(len(paths)):
+            groups.setdefault(name(i, depth[i]).lower(), []).append(i)
+        for members in groups.values():
+            if len({tuple(parts[i]) for i in members}) < 2 or any(depth[i] >= len(parts[i]) for i in members):
+                continue
+            if len({name(i, depth[i] + 1).lower() for i in members}) > 1:
+                for i in members:
+                    depth[i] += 1
+                grew = True
+    names = [name(i, d) for i, d in enumerate(depth)]
+    ids = []
+    for pp, n in zip(parts, names):
+        s = _safe(n)
+        if s.encode() != n or len(s) > ID_CHARS:
+            s = f"{s[:ID_CHARS - 9]}-{hashlib.sha256(b'/' + b'/'.join(pp)).hexdigest()[:8]}"
+        ids.append(s)
+    counts = Counter(s.lower() for s in ids)
+    for i, pp in enumerate(parts):
+        if counts[ids[i].lower()] > 1 and len(ids[i]) <= ID_CHARS - 9:
+            ids[i] = f"{ids[i]}-{hashlib.sha256(b'/' + b'/'.join(pp)).hexdigest()[:8]}"
+    seen: Counter[str] = Counter()
+    for i, s in enumerate(ids):  # the same path twice (or a hash shared by chance): numbered in order
+        seen[s.lower()] += 1
+        if seen[s.lower()] > 1:
+            ids[i] = f"{s}-{seen[s.lower()]}"
+    return ids
 
 
 def _write(path: Path, text: str) -> None:
@@ -141,7 +187,7 @@ def grade_batch(paths: list[str], plan: Plan, out_dir: str | Path, executor: str
     """
     sandbox.require(isolation)
     for p in paths:
-        locate(p)
+        admission.exists(p)
     out = Path(out_dir)
     for p in paths:
         if Path(os.path.abspath(out)).is_relative_to(Path(os.path.abspath(p))) and Path(p).is_dir():
@@ -150,11 +196,41 @@ def grade_batch(paths: list[str], plan: Plan, out_dir: str | Path, executor: str
     ids = submission_ids(paths)
     order = {i: k for k, i in enumerate(ids)}
     private = tuple(str(p) for p in (plan.rubric.path, os.path.abspath(out)) if p)
+    with session.scope(), _terminated_as_interrupted():
+        return _grade(paths, ids, order, plan, out, executor, workers, regrade, build_cache, on_done, isolation,
+                      private)
+
+
+@contextmanager
+def _terminated_as_interrupted():
+    """SIGTERM (a CI runner's timeout, ``kill``) unwinds the batch like Ctrl-C: the workers are stopped, the
+    batch files written, the sandboxes and scratch folders removed (a no-op outside the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    before = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
+def _grade(paths: list[str], ids: list[str], order: dict[str, int], plan: Plan, out: Path, executor: str,
+           workers: int | None, regrade: bool, build_cache: bool,
+           on_done: Callable[[dict[str, Any], bool], None] | None, isolation: str,
+           private: tuple[str, ...]) -> BatchSummary:
     done: dict[str, dict[str, Any]] = {}
     todo = []
     for path, sub_id in zip(paths, ids):
-        fp = submission_fingerprint(path, plan, isolation)
-        prev = None if regrade else _load_done(out, sub_id, fp)
+        try:
+            fp = submission_fingerprint(path, plan, isolation)
+        except PbmError:  # gone since it was named: its own result will say so
+            fp = None
+        prev = None if regrade or fp is None else _load_done(out, sub_id, fp)
         if prev is not None:
             done[sub_id] = prev
             if on_done:
@@ -203,11 +279,11 @@ def _collect(todo: list, executor: str, workers: int | None, plan: Plan, out: Pa
                                    f"the grader failed on this submission: {type(error).__name__}: {error}",
                                    isolation)
             report["complete"] = False
-            report["traceback"] = "".join(traceback.format_exception(error))[-4000:]
+            report["traceback"] = neutral.text("".join(traceback.format_exception(error))[-4000:])
             page = None
         else:
             report = value
-            report["path"] = display[sub_id]
+            report["path"] = neutral.name(display[sub_id])
             report["complete"] = True
             page = report.pop("html", None)
         sub_dir = out / "submissions" / sub_id

@@ -3,12 +3,23 @@
 The grader copies this file into the sandbox as ``/pbm/runner.py`` and starts it once per submission (again
 after any failure that killed it)::
 
-    python3 -I -S runner.py python /work/solution.py CONFIG   # a Python submission: run(request) per request
-    python3 -I -S runner.py exec /pbm/solution CONFIG         # any executable: one process per request
+    python3 -I -S runner.py python solution.py CONFIG   # a Python submission: run(request) per request
+    python3 -I -S runner.py exec /pbm/solution CONFIG   # any executable: one process per request
+    python3 -I -S runner.py build /build CONFIG         # a C++ submission's make, once
 
 ``CONFIG`` is a JSON object: ``memory_mb``, ``processes``, ``file_mb`` (for messages), ``stdout_bytes`` (the
-executable's output cap) and ``reap`` (true inside a PID namespace of its own: after each request every
-other process in it is killed, so nothing a request started outlives it).
+executable's output cap), ``reap`` (true inside a PID namespace of its own: after each request every
+other process in it is killed, so nothing a request started outlives it), ``src`` (the grader's read-only
+copy of the submission: a Python submission's is copied into the working folder before it is imported) and,
+for a build, ``binary_bytes`` (the largest program it may hand back).
+
+A build copies ``src`` into ``/build/src`` (a tmpfs of its own), runs ``make`` there (its output on
+stderr), kills whatever the build left running, and opens ``bin/solution`` without following a link at any
+step (``/build`` → ``src`` → ``bin`` → ``solution``, each ``O_NOFOLLOW``), checks that it is an executable
+regular file on the build's own tmpfs, and writes one JSON line ``{"make": rc, "size": n}`` followed by its
+``n`` bytes on stdout (``{"make": rc, "why": "..."}`` when there is none).  Whatever it writes there, it is
+something the submission's own sandbox could make: none of the grader's or another student's files is
+in it.
 
 The protocol is one JSON line each way, on the runner's own stdin and stdout (:class:`pbm.child.JsonLineChild`
 on the grader's side).  First the runner says ``{"ready": true}`` — or ``{"fatal": "..."}`` when the module
@@ -22,6 +33,7 @@ stdin.  Limits are not enforced here: the grader enforces wall clock, CPU and ou
 import errno
 import json
 import os
+import stat
 import signal
 import sys
 import time
@@ -101,7 +113,36 @@ def reap_others(config):
             return
 
 
+def copy_tree(src, dst):
+    """Copy the grader's copy ``src`` (folders, files, links: never followed) into ``dst``."""
+    todo = [(os.fsencode(src), os.fsencode(dst))]
+    while todo:
+        s, d = todo.pop()
+        for entry in os.scandir(s):
+            target = os.path.join(d, entry.name)
+            if entry.is_symlink():
+                os.symlink(os.readlink(entry.path), target)
+            elif entry.is_dir(follow_symlinks=False):
+                os.mkdir(target, 0o755)
+                todo.append((entry.path, target))
+            else:
+                with open(entry.path, "rb") as fin, open(target, "wb") as fout:
+                    while True:
+                        chunk = fin.read(1 << 20)
+                        if not chunk:
+                            break
+                        fout.write(chunk)
+                os.chmod(target, entry.stat(follow_symlinks=False).st_mode & 0o755)
+
+
 def serve_python(module_path, config, chan):
+    if config.get("src"):
+        try:
+            copy_tree(config["src"], os.getcwd())
+        except OSError as exc:
+            chan.send({"fatal": f"the sandbox could not copy the submission's files into /work: {exc.strerror}"})
+            return
+    module_path = os.path.join(os.getcwd(), module_path)
     module_file = os.path.basename(module_path)
     sys.path.insert(0, os.path.dirname(module_path))
     sys.dont_write_bytecode = True
@@ -239,8 +280,82 @@ def serve_exec(exe, config, chan):
         chan.send(reply)
 
 
+def _built(build, cap):
+    """(the bytes of build/src/bin/solution, None) or (None, why not): opened without following a link."""
+    names = {"src": "the build folder", "bin": "bin"}
+    fd = os.open(build, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        dev = os.fstat(fd).st_dev
+        for part in ("src", "bin"):
+            try:
+                nxt = os.open(part, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW, dir_fd=fd)
+            except OSError as exc:
+                return None, f"{names[part]} is not a folder the build made ({exc.strerror}: a link is not followed)"
+            os.close(fd)
+            fd = nxt
+        try:
+            f = os.open("solution", os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK, dir_fd=fd)
+        except OSError as exc:
+            return None, f"bin/solution cannot be opened as a file ({exc.strerror}: a link is not followed)"
+    finally:
+        os.close(fd)
+    try:
+        st = os.fstat(f)
+        if not stat.S_ISREG(st.st_mode):
+            return None, "bin/solution is not a regular file"
+        if st.st_dev != dev:
+            return None, "bin/solution is not a file the build wrote"
+        if not st.st_mode & 0o111:
+            return None, "bin/solution is not executable"
+        if st.st_size > cap:
+            return None, f"bin/solution is larger than {cap >> 20} MiB"
+        data = b""
+        while len(data) <= cap:
+            chunk = os.read(f, 1 << 20)
+            if not chunk:
+                return data, None
+            data += chunk
+        return None, f"bin/solution is larger than {cap >> 20} MiB"
+    finally:
+        os.close(f)
+
+
+def serve_build(build, config):
+    import subprocess
+
+    out = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)  # make's output is the build log, on stderr
+    null = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(null, 0)
+    os.close(null)
+    src = os.path.join(build, "src")
+    try:
+        os.mkdir(src, 0o755)
+        copy_tree(config["src"], src)
+    except OSError as exc:
+        out.write(json.dumps({"make": None, "why": f"could not copy the sources into /build: {exc.strerror}"}).encode())
+        out.flush()
+        return
+    try:
+        rc = subprocess.call(["make"], cwd=src, stdin=0, stdout=2, stderr=2)
+    except OSError as exc:
+        rc, why = None, f"could not start make: {exc.strerror or exc}"
+    reap_others(config)  # nothing the build started may touch what is read next
+    data = None
+    if rc == 0:
+        data, why = _built(build, int(config["binary_bytes"]))
+    elif rc is not None:
+        why = "make failed"
+    head = {"make": rc, "size": len(data)} if data is not None else {"make": rc, "why": why}
+    out.write(json.dumps(head).encode() + b"\n" + (data or b""))
+    out.flush()
+
+
 def main():
     mode, target, config = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+    if mode == "build":
+        serve_build(target, config)
+        return
     chan = Channel()
     if mode == "python":
         serve_python(target, config, chan)

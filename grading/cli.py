@@ -32,7 +32,9 @@ from pbm.errors import PbmError
                    " none: accept the risk of grading without them (every result and the gradebook say so)")
 @click.option("--check-isolation", is_flag=True,
               help="try each escape (the harness, the grader's files and processes, the network, files left"
-                   " behind, hangs, floods) in the sandbox on this machine, print what held, and exit")
+                   " behind, hangs, floods) in the sandbox, and each attack on the grader's own side (links out"
+                   " of a submission, odd names, huge files, formulas, forged answers, a killed grader) on this"
+                   " machine, print what held, and exit")
 def grade_cmd(submissions: tuple[str, ...], rubric_path: str | None, out_dir: str, workers: int | None,
               executor: str, regrade: bool, build_cache: bool, gradescope: bool, gradescope_root: str,
               print_default_rubric: bool, isolation: str, check_isolation: bool) -> None:
@@ -44,8 +46,10 @@ def grade_cmd(submissions: tuple[str, ...], rubric_path: str | None, out_dir: st
         click.echo(rubric_mod.default_path().read_text(encoding="utf-8"), nl=False)
         return
     if check_isolation:
+        from .isolation_check import check_isolation as run_checks
+
         sandbox.require("namespaces")
-        checks = sandbox.check_isolation()
+        checks = run_checks()
         width = max(len(c.name) for c in checks)
         for c in checks:
             click.echo(f"{'held' if c.held else 'FAILED':<7}{c.name:<{width + 2}}{c.detail}")
@@ -66,11 +70,11 @@ def grade_cmd(submissions: tuple[str, ...], rubric_path: str | None, out_dir: st
         raise PbmError("no submissions given (pbm grade SUBMISSION... ; --help for the options)")
     from pbm.executor import parse_executor
 
-    from .submission import locate
+    from .admission import exists
 
     parse_executor(executor)
     for p in paths:  # bad paths fail before any work
-        locate(p)
+        exists(p)
     sandbox.require(isolation)  # fail closed, before any work, with the remedy
     rub = rubric_mod.load(rubric_path)
     from .batch import grade_batch
@@ -79,10 +83,13 @@ def grade_cmd(submissions: tuple[str, ...], rubric_path: str | None, out_dir: st
     plan = build(rub)
     n = len(paths)
 
+    from .neutral import one_line
+
     def progress(report: dict, reused: bool) -> None:
         how = "kept from an earlier run" if reused else f"{report.get('execution_time', 0.0):.1f} s"
         note = f"  ({report['error']})" if report.get("error") else ""
-        click.echo(f"{report['id']}: {report['score']:.2f} / {report['max_score']:g}  [{how}]{note}", err=gradescope)
+        click.echo(one_line(f"{report['id']}: {report['score']:.2f} / {report['max_score']:g}  [{how}]{note}"),
+                   err=gradescope)
 
     if isolation == "none":
         click.echo(f"warning: {sandbox.describe('none')}", err=True)

@@ -2,7 +2,10 @@
 
 :func:`grade_submission` builds the submission (if it is C++), asks it every request of the plan in
 one go, scores each case (:mod:`grading.scoring`) and renders the feedback page.  It never raises for
-anything the submission does; the report it returns is plain JSON data (plus the page's HTML).
+anything the submission does; the report it returns is plain JSON data (plus the page's HTML), with every
+string neutralised (:func:`grading.neutral.report`): the pages, the gradebook, Gradescope's output and the
+terminal are all made from it.  The submission is read once, here (:func:`grading.admission.walk`), and
+graded from that snapshot.
 """
 
 from __future__ import annotations
@@ -14,23 +17,26 @@ from pbm.errors import PbmError
 from pbm.protocol import Result
 
 from . import __version__ as GRADER_VERSION
-from . import sandbox
+from . import admission, cgroups, neutral, sandbox
+from .admission import Snapshot
 from .plan import Plan
 from .scoring import grade_case
-from .submission import Submission, SubmissionEngine, fingerprint, locate
+from .submission import Submission, SubmissionEngine
 
 
-def submission_fingerprint(path: str, plan: Plan, isolation: str = "namespaces") -> str:
-    """What a finished result depends on: the submission's files, the rubric, the grader's version, the
-    sandbox's revision and, when it was graded without namespaces, that (a later isolated run grades it
-    again)."""
-    fp = f"{fingerprint(locate(path))[:32]}-{plan.digest[:16]}-{GRADER_VERSION}-{sandbox.REVISION}"
+def submission_fingerprint(path: str, plan: Plan, isolation: str = "namespaces", snapshot: Snapshot | None = None) -> str:
+    """What a finished result depends on: the submission's files (its walk's digest: ``snapshot``, or a walk
+    made here that keeps nothing), the rubric, the grader's version, the sandbox's revision and, when it was
+    graded without namespaces, that (a later isolated run grades it again)."""
+    snap = snapshot or admission.walk(path, plan.rubric.limits.run_limits().admission, keep=False)
+    fp = f"{snap.digest[:32]}-{plan.digest[:16]}-{GRADER_VERSION}-{sandbox.REVISION}"
     return fp if isolation == "namespaces" else f"{fp}-isolation={isolation}"
 
 
 def isolation_record(isolation: str) -> dict[str, Any]:
     """What every report says about the sandbox it was graded in."""
-    return {"mode": isolation, "isolated": isolation == "namespaces", "note": sandbox.describe(isolation)}
+    return {"mode": isolation, "isolated": isolation == "namespaces", "note": sandbox.describe(isolation),
+            "whole_sandbox": cgroups.status()}
 
 
 def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True,
@@ -48,15 +54,18 @@ def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True,
     t0 = time.perf_counter()
     limits = plan.rubric.limits.run_limits()
     sandbox.require(isolation)
-    report: dict[str, Any] = {"id": sub_id, "path": display or path, "rubric": plan.rubric.title,
-                              "fingerprint": submission_fingerprint(path, plan, isolation),
-                              "grader_version": GRADER_VERSION, "isolation": isolation_record(isolation),
-                              "kind": None, "build": None, "error": None, "cases": []}
+    report: dict[str, Any] = {"id": sub_id, "path": neutral.name(display or path), "rubric": plan.rubric.title,
+                              "fingerprint": None, "grader_version": GRADER_VERSION,
+                              "isolation": isolation_record(isolation), "kind": None, "build": None, "error": None,
+                              "left_out": [], "cases": []}
+    engine = None
     try:
-        engine = SubmissionEngine(path, limits, build_cache, isolation=isolation, private=private)
+        snapshot = admission.walk(path, limits.admission)
+        report["fingerprint"] = submission_fingerprint(path, plan, isolation, snapshot)
+        report["left_out"] = snapshot.left_out_text()
+        engine = SubmissionEngine(path, limits, build_cache, isolation=isolation, private=private, snapshot=snapshot)
     except PbmError as exc:
         report["error"] = str(exc)
-        engine = None
     if engine is not None:
         sub: Submission = engine.submission
         report["kind"] = sub.kind
@@ -79,13 +88,14 @@ def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True,
     for case in plan.cases:
         outcome = by_key.get(case.spec.name, missing)
         half = by_key.get(case.spec.name + "@half") if case.half_request is not None else None
-        graded = grade_case(case, outcome, half, multiple)
+        graded = neutral.report(grade_case(case, outcome, half, multiple))
         if not case.spec.hidden and isinstance(outcome, Result) and outcome.trajectory:
             graded["_plot"] = outcome.trajectory  # for the page only, not stored
         report["cases"].append(graded)
     report["score"] = sum(c["score"] for c in report["cases"])
     report["max_score"] = sum(c["max_score"] for c in report["cases"])
     report["execution_time"] = time.perf_counter() - t0
+    report.update(neutral.report({k: v for k, v in report.items() if k != "cases"}))
     if html:
         from .feedback import render
 
@@ -109,6 +119,7 @@ def failed_report(path: str, sub_id: str, plan: Plan, why: str, isolation: str =
                       "fidelity": ({"points": 0.0, "max": case.spec.fidelity_points, "passed": False,
                                     "message": why} if case.time_stepped and case.spec.fidelity_points else None),
                       "score": 0.0, "max_score": case.max_points})
-    return {"id": sub_id, "path": path, "rubric": plan.rubric.title, "fingerprint": fp,
-            "grader_version": GRADER_VERSION, "isolation": isolation_record(isolation), "kind": None, "build": None,
-            "error": why, "cases": cases, "score": 0.0, "max_score": sum(c["max_score"] for c in cases), "execution_time": 0.0}
+    return neutral.report({"id": sub_id, "path": neutral.name(path), "rubric": plan.rubric.title, "fingerprint": fp,
+                           "grader_version": GRADER_VERSION, "isolation": isolation_record(isolation), "kind": None,
+                           "build": None, "error": why, "left_out": [], "cases": cases, "score": 0.0,
+                           "max_score": sum(c["max_score"] for c in cases), "execution_time": 0.0})

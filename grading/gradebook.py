@@ -3,6 +3,9 @@
 The first data row, ``max_score``, holds each column's maximum; ``status`` is ``ok`` or a short reason
 the submission could not run at all (a build failure, an import error); ``isolation`` is how it was sandboxed:
 ``namespaces`` (bubblewrap) or ``NONE`` (graded with ``--isolation=none``, the risk accepted).
+
+Every cell goes through :func:`grading.neutral.csv_cell`: on one line, control characters escaped, and never
+a formula when staff open the file in a spreadsheet (a submission called ``=HYPERLINK(…).py`` is text).
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import io
 from collections import defaultdict
 from typing import Any
 
+from .neutral import csv_cell
 from .rubric import Rubric
 
 
@@ -28,7 +32,11 @@ def csv_text(reports: list[dict[str, Any]], rubric: Rubric) -> str:
     models = model_order(rubric)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["submission", "path", "status", "isolation", *models, "total", "max_score"])
+
+    def row(cells: list) -> None:
+        w.writerow([csv_cell(c) for c in cells])
+
+    row(["submission", "path", "status", "isolation", *models, "total", "max_score"])
     from pbm import scenario as catalog
 
     maxima: dict[str, float] = defaultdict(float)
@@ -45,6 +53,7 @@ def csv_text(reports: list[dict[str, Any]], rubric: Rubric) -> str:
         rows.append([r["id"], r["path"], status, isolation, *(f"{round(per[m], 4):g}" for m in models), f"{round(r['score'], 4):g}",
                      f"{r['max_score']:g}"])
     total = rubric.max_score()
-    w.writerow(["max_score", "", "", "", *(f"{maxima[m]:g}" for m in models), f"{total:g}", f"{total:g}"])
-    w.writerows(rows)
+    row(["max_score", "", "", "", *(f"{maxima[m]:g}" for m in models), f"{total:g}", f"{total:g}"])
+    for r in rows:
+        row(r)
     return buf.getvalue()

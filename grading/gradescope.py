@@ -58,6 +58,9 @@ def results_json(report: dict[str, Any], rubric: Rubric) -> dict[str, Any]:
         summary.append(f"Graded without the sandbox's isolation: {iso.get('note', '--isolation=none')}")
     if report.get("error"):
         summary.append(f"Your submission could not run: {report['error']}")
+    if report.get("left_out"):
+        summary.append("Left out of your submission (the grader does not follow what leaves it):\n" +
+                       "\n".join(f"  {e['path']}: {e['why']}" for e in report["left_out"]))
     if report.get("build") and not report["build"]["ok"]:
         summary.append("Build log (last lines):\n" + "\n".join(report["build"]["log"].splitlines()[-15:]))
     return {"score": _r(report["score"]), "max_score": _r(report["max_score"]),

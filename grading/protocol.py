@@ -16,6 +16,7 @@ import json
 from typing import Any
 
 from pbm import registry
+from pbm.child import TooLarge, loads
 from pbm.contract import ContractError, check_values
 from pbm.errors import UnknownNameError
 from pbm.protocol import Request, Result, Unsupported
@@ -34,12 +35,9 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(name)
 
 
-def _reject_constant(token: str) -> float:
-    return float(token)  # NaN / Infinity parse to floats; check_output reports them by key
-
-
 def decode(text: bytes | str) -> Any:
-    """Parse one JSON document (NaN and Infinity are accepted here and rejected by key later)."""
+    """Parse one JSON document with limits (:func:`pbm.child.loads`: nesting, the length of a number); NaN and
+    Infinity are accepted here and rejected by key later (:func:`parse_response`)."""
     if isinstance(text, bytes):
         try:
             text = text.decode("utf-8")
@@ -49,7 +47,9 @@ def decode(text: bytes | str) -> Any:
     if not stripped:
         raise ResponseError("printed nothing on stdout (expected one JSON object)")
     try:
-        return json.loads(stripped, parse_constant=_reject_constant)
+        return loads(stripped)
+    except TooLarge as exc:
+        raise ResponseError(f"the answer was refused: {exc}") from None
     except json.JSONDecodeError as exc:
         head = stripped[:60].replace("\n", "\\n")
         raise ResponseError(f"stdout is not one JSON object ({exc.msg} at line {exc.lineno} column {exc.colno};"
@@ -84,7 +84,7 @@ def parse_response(request: Request, response: Any, engine: str = "student") -> 
         raise ResponseError(str(exc)) from None
     if trajectory is not None:
         trajectory = {k: trajectory[k] for k in spec.trajectory}
-    notes = [str(x)[:200] for x in response.get("notes", [])][:10] if isinstance(response.get("notes"), list) else []
+    notes = [str(x)[:200] for x in response["notes"][:10]] if isinstance(response.get("notes"), list) else []
     return Result(engine=engine, engine_version=str(response.get("version", "submission"))[:80],
                   values={k: values[k] for k in spec.values}, trajectory=trajectory, notes=notes,
                   steps=request.steps or 0)

@@ -45,13 +45,23 @@ class LimitsSpec(BaseModel):
     submission_wall_s: float = Field(60.0, gt=0)
     build_wall_s: float = Field(120.0, gt=0)
     build_memory_mb: int = Field(2048, ge=128)
+    build_disk_mb: int = Field(512, ge=16, description="the build's /build (a tmpfs)")
+    files: int = Field(1000, ge=1, description="admission: files, folders and links in a submission")
+    submission_mb: float = Field(32.0, gt=0, description="admission: total apparent size of its files")
+    name_bytes: int = Field(255, ge=16, description="admission: the longest name")
+    path_bytes: int = Field(1024, ge=64, description="admission: the longest path inside it")
 
     def run_limits(self) -> RunLimits:
+        from .admission import Limits as Admission
+
         request = sandbox.Limits(wall_s=self.request_wall_s, cpu_s=self.request_cpu_s, memory_mb=self.memory_mb,
                                  processes=self.processes, output_bytes=self.output_kb << 10)
         build = sandbox.Limits(wall_s=self.build_wall_s, cpu_s=self.build_wall_s, memory_mb=self.build_memory_mb,
-                               processes=max(64, self.processes), output_bytes=1 << 20, file_bytes=256 << 20)
-        return RunLimits(request=request, submission_wall_s=self.submission_wall_s, build=build)
+                               processes=max(64, self.processes), output_bytes=1 << 20, file_bytes=256 << 20,
+                               disk_mb=self.build_disk_mb)
+        admission = Admission(files=self.files, total_bytes=int(self.submission_mb * (1 << 20)),
+                              name_bytes=self.name_bytes, path_bytes=self.path_bytes)
+        return RunLimits(request=request, submission_wall_s=self.submission_wall_s, build=build, admission=admission)
 
 
 class CaseSpec(BaseModel):

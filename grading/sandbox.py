@@ -2,21 +2,26 @@
 themselves are enforced from outside by :mod:`pbm.child`.
 
 A :class:`Jail` is one sandbox's layout.  Its files live in a private host folder (``root``, mode 700,
-owned by the run's uid): ``root/pbm`` (the runner, the built program: read-only), ``root/work`` (the
-submission's own copy) and, for a build, ``root/build`` (read-write).  With ``isolation="namespaces"``
-(the default and what ``pbm grade`` requires) every start runs under Debian's ``bwrap`` in new mount,
-PID, IPC, UTS and network namespaces, and sees only
+owned by the run's uid, in the grader's scratch folder: :mod:`grading.session`): ``root/pbm`` (the runner,
+the built program), ``root/src`` (the grader's copy of the submission, :meth:`grading.admission.Snapshot.
+materialise`) and ``root/work``.  With ``isolation="namespaces"`` (the default and what ``pbm grade``
+requires) every start runs under Debian's ``bwrap`` in new mount, PID, IPC, UTS and network namespaces, and
+sees only
 
 - ``/usr`` read-only (``python3``'s standard library, ``g++``, ``make``) with the ``/bin``, ``/lib``,
   ``/lib64``, ``/sbin`` links, and ``/etc/alternatives`` (``cc``, ``c++``); no other ``/etc``;
-- ``/pbm`` (read-only), ``/work`` — a private tmpfs holding the submission's files read-only, its working
-  directory — and ``/build`` for a build;
+- ``/pbm`` and ``/src`` (read-only); ``/work`` — a private tmpfs, its working directory, into which the
+  runner copies ``/src`` before anything of the submission runs — and, for a build, ``/build``: a tmpfs of
+  ``disk_mb``, never the host's disk;
 - a private ``/tmp`` and ``/dev/shm`` (tmpfs of ``tmp_mb`` each), a minimal ``/dev``, its own ``/proc``;
 - no network (a new namespace with only ``lo``), no other process of the machine, a read-only ``/``;
-- a seccomp filter (:func:`seccomp_program`): no new user namespace, none of :data:`DENIED_SYSCALLS`.
+- a seccomp filter (:func:`seccomp_program`): no new user namespace, none of :data:`DENIED_SYSCALLS`;
+- a control group of its own (:mod:`grading.cgroups`) where the machine has one: ``memory_mb`` and
+  ``processes`` for all its processes together, not only per process.
 
-Everything it writes lives in those tmpfs and is gone when its namespaces end.  Two ways to make them
-(:func:`backend`, probed once per process):
+Everything it writes lives in those tmpfs and is gone when its namespaces end.  bwrap's options and the
+seccomp program reach it through memory files (``memfd``), never a pipe written before it reads: the
+options of any layout fit.  Two ways to make the namespaces (:func:`backend`, probed once per process):
 
 - ``rootful`` (the grader is root and may create namespaces): ``bwrap`` runs as root without a user
   namespace, and ``setpriv`` drops the program to the run's uid with no capabilities;
@@ -24,7 +29,8 @@ Everything it writes lives in those tmpfs and is gone when its namespaces end.  
   uid, in a new user namespace in which no further one can be made (``--disable-userns``).
 
 When neither works, ``pbm grade`` refuses (:func:`require`) unless the caller accepts ``isolation="none"``:
-then the program runs directly, in ``root/work``, with only the uid, the rlimits and the outside limits.
+then the program runs directly, in ``root/work``, with only the uid, the rlimits, the control group and the
+outside limits (a build then writes to the host's disk, limited per file by ``RLIMIT_FSIZE`` only).
 
 **A uid of its own.**  When the grader is root every start gets a fresh unprivileged uid (:func:`sandbox_uid`:
 2 000 000 000 + 512 · the worker's pid + a counter), so ``RLIMIT_NPROC`` is per submission (a fork bomb
@@ -54,12 +60,14 @@ from pbm import child
 from pbm.child import Outcome, stderr_tail
 from pbm.errors import PbmError
 
-__all__ = ["MODES", "REVISION", "Check", "Jail", "Limits", "Outcome", "backend", "capabilities", "check_isolation",
-           "describe", "masks", "new_root", "remove_tree", "require", "sandbox_uid", "stderr_tail", "unavailable"]
+from . import cgroups, session
+
+__all__ = ["MODES", "REVISION", "Jail", "Limits", "Outcome", "backend", "describe", "masks", "new_root",
+           "remove_tree", "require", "sandbox_uid", "stderr_tail", "unavailable"]
 
 MODES = ("namespaces", "none")
 #: part of every result's fingerprint: a result graded by another sandbox is graded again on resume
-REVISION = "bwrap2"  # bwrap2: the seccomp filter
+REVISION = "bwrap3"  # bwrap2: the seccomp filter; bwrap3: one walk, /src, control groups, the build on tmpfs
 
 #: first uid handed to sandboxed runs; uid = base + 512·pid + lease counter (mod 512) is unique among
 #: concurrent runs, and a uid comes back to the same process only after 511 other runs
@@ -79,13 +87,20 @@ class Limits:
 
     wall_s: float = 2.0  # wall-clock time, s (enforced by the parent)
     cpu_s: float = 2.0  # CPU time of the whole process tree, s (enforced by the parent; RLIMIT_CPU as a backstop)
-    memory_mb: int = 512  # address space of each process (RLIMIT_AS), MiB
-    processes: int = 32  # processes and threads of the run's uid (RLIMIT_NPROC)
+    memory_mb: int = 512  # MiB: each process's address space (RLIMIT_AS) and all processes together (cgroup)
+    processes: int = 32  # processes and threads: of the run's uid (RLIMIT_NPROC) and all together (cgroup)
     output_bytes: int = 8 << 20  # cap on stdout and, alike, on stderr (per request), counted as bytes arrive
     stderr_bytes: int = 64 << 10  # how much of stderr is kept (its end) for messages and logs
     file_bytes: int = 16 << 20  # largest file it may write (RLIMIT_FSIZE)
     open_files: int = 256  # RLIMIT_NOFILE
-    tmp_mb: int = 64  # size of each private tmpfs (/tmp, /dev/shm, /work), MiB
+    tmp_mb: int = 64  # size of each private tmpfs (/tmp, /dev/shm, /work beyond the submission's copy), MiB
+    disk_mb: int = 0  # a build's /build (a tmpfs), MiB; 0: not a build
+
+    @property
+    def sandbox_memory_bytes(self) -> int:
+        """The memory of the whole sandbox (its control group): every process, and what a build keeps in its
+        /build; what the other tmpfs hold counts too."""
+        return (self.memory_mb + self.disk_mb) << 20
 
     def child(self, stdout_bytes: int | None = None) -> child.Limits:
         """The part the parent enforces (:mod:`pbm.child`)."""
@@ -218,10 +233,8 @@ def backend() -> str | None:
     if sys.platform != "linux" or _bwrap_path() is None:
         return None
     candidates = ["rootful", "userns"] if is_root() else ["userns"]
-    probe_root = Path(tempfile.mkdtemp(prefix="pbm-probe-"))
+    probe_root = new_root("pbm-probe-")
     try:
-        (probe_root / "pbm").mkdir()
-        (probe_root / "work").mkdir()
         for name in candidates:
             jail = Jail(probe_root, Limits(wall_s=10, cpu_s=10), isolation="namespaces", _backend=name)
             out = jail.run(["/usr/bin/true"])
@@ -270,8 +283,11 @@ def describe(isolation: str) -> str:
                 " its uid can read and use the network")
     how = backend()
     who = "a uid of its own" if is_root() else "the grader's uid"
+    whole = ("memory and processes limited for the whole sandbox (cgroup)" if cgroups.in_force("memory") and
+             cgroups.in_force("pids") else "memory and processes limited per process only")
     return (f"bubblewrap namespaces ({how}): only /usr, its own files and private /tmp; no network, no other"
-            f" process; {who}; a seccomp filter (no user namespace of its own); limits enforced from outside")
+            f" process; {who}; a seccomp filter (no user namespace of its own); {whole}; limits enforced from"
+            " outside")
 
 
 @cache
@@ -315,15 +331,16 @@ def masks(private: Sequence[str | os.PathLike] = ()) -> list[str]:
 class Jail:
     """One sandbox's layout and how to start programs in it (see the module docstring).
 
-    ``root`` is a host folder with ``pbm/`` and ``work/`` (and ``build/`` if ``rw`` names it); the programs
-    see ``/pbm``, ``/work`` (a tmpfs with ``root/work``'s entries bound read-only) and ``/build``.  Paths given
-    to :meth:`path` are the sandbox's; with ``isolation="none"`` they are translated to the host folder.
+    ``root`` is a host folder with ``pbm/``, ``work/`` and, when the submission's files are staged, ``src/``;
+    the programs see ``/pbm`` and ``/src`` read-only, ``/work`` (a tmpfs of ``tmp_mb`` plus ``src_bytes``) and,
+    for a build (``limits.disk_mb``), ``/build`` (a tmpfs of ``disk_mb``).  Paths given to :meth:`path` are
+    the sandbox's; with ``isolation="none"`` they are translated to the host folder.
     """
 
     root: Path
     limits: Limits
     isolation: str = "namespaces"
-    rw: tuple[str, ...] = ()  # folders of root bound read-write (a build's "build")
+    src_bytes: int = 0  # the size of root/src (its copy in /work needs the room)
     cwd: str = "/work"
     env: dict[str, str] = field(default_factory=dict)
     private: tuple[str, ...] = ()  # more grader paths to cover if they are visible (the rubric, --out)
@@ -341,6 +358,13 @@ class Jail:
         uid = lease.uid if lease is not None else None
         _give(self.root, uid)
         lim = self.limits
+        try:
+            group = cgroups.Group(session.current().name, lim.sandbox_memory_bytes, lim.processes + cgroups.OWN_TASKS) \
+                if cgroups.controllers()[0] else None
+        except OSError:
+            if lease is not None:
+                lease.release()
+            raise
         env = {"PATH": SANDBOX_PATH, "HOME": self.path(self.cwd), "TMPDIR": "/tmp" if self.isolation == "namespaces"
                else self.path(self.cwd), "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8", "OPENBLAS_NUM_THREADS": "1",
                "OMP_NUM_THREADS": "1", **self.env}
@@ -354,17 +378,10 @@ class Jail:
             how = self._backend or backend()
             if how is None:
                 raise PbmError(unavailable() or "no sandbox")
-            program = seccomp_program()
-            sr, sw = os.pipe()  # the BPF program (a few hundred bytes: within a pipe's buffer)
-            os.write(sw, program)
-            os.close(sw)
-            fds.append(sr)
-            opts = self._bwrap_options(how, env) + ["--seccomp", str(sr)]
-            r, w = os.pipe()
-            os.write(w, b"\0".join(o.encode() for o in opts) + b"\0")
-            os.close(w)
-            fds.append(r)
-            cmd = [_bwrap_path(), "--args", str(r), "--"]
+            fds.append(_memfd(seccomp_program()))
+            opts = self._bwrap_options(how, env) + ["--seccomp", str(fds[-1])]
+            fds.append(_memfd(b"\0".join(os.fsencode(o) for o in opts) + b"\0"))
+            cmd = [_bwrap_path(), "--args", str(fds[-1]), "--"]
             if how == "rootful":
                 cmd += ["/usr/bin/setpriv", f"--reuid={uid}", f"--regid={uid}", "--clear-groups", "--inh-caps=-all",
                         "--bounding-set=-all", "--"] if uid is not None else []
@@ -378,6 +395,8 @@ class Jail:
         umask = 0o077 if self.isolation == "none" else 0o022  # bwrap's own mount points must stay traversable
 
         def preexec() -> None:  # pragma: no cover - runs between fork and exec
+            if group is not None:
+                group.enter()  # before it can start anything: every process it makes is in the group
             os.umask(umask)
             _limit(lim, backstop, extra)
             if setuid is not None:
@@ -392,15 +411,20 @@ class Jail:
                 os.close(fd)
 
         def on_kill() -> None:
+            if group is not None:
+                group.kill()  # everything it started, whatever left the process tree
             if uid is not None and self.isolation == "none":
                 kill_uid(uid)  # without a PID namespace, what left the group is found by its uid
 
         def after_exit() -> None:
+            if group is not None:
+                group.close()
             if lease is not None:
                 lease.release(kill=self.isolation == "none")
 
         return child.Launch(argv=cmd, cwd=cwd, env=env, preexec=preexec, pass_fds=tuple(fds), after_start=after_start,
-                            after_exit=after_exit, on_kill=on_kill, translate_status=translate)
+                            after_exit=after_exit, on_kill=on_kill, translate_status=translate,
+                            explain=group.explain if group is not None else None)
 
     def _bwrap_options(self, how: str, env: dict[str, str]) -> list[str]:
         lim = self.limits
@@ -421,13 +445,11 @@ class Jail:
         for where in ("/tmp", "/dev/shm"):
             o += ["--perms", "1777", "--size", size, "--tmpfs", where]
         o += ["--ro-bind", str(self.root / "pbm"), "/pbm"]
-        o += ["--perms", "1777", "--size", size, "--tmpfs", "/work"]
-        work = self.root / "work"
-        if work.is_dir():
-            for entry in sorted(os.listdir(work)):
-                o += ["--ro-bind", str(work / entry), f"/work/{entry}"]
-        for name in self.rw:
-            o += ["--bind", str(self.root / name), f"/{name}"]
+        if (self.root / "src").is_dir():
+            o += ["--ro-bind", str(self.root / "src"), "/src"]
+        o += ["--perms", "1777", "--size", str((lim.tmp_mb << 20) + self.src_bytes), "--tmpfs", "/work"]
+        if lim.disk_mb:
+            o += ["--perms", "1777", "--size", str(lim.disk_mb << 20), "--tmpfs", "/build"]
         for p in masks(self.private):
             o += ["--tmpfs", p] if os.path.isdir(p) else ["--ro-bind", "/dev/null", p]
         o += ["--remount-ro", "/", "--chdir", self.cwd, "--clearenv"]
@@ -438,10 +460,12 @@ class Jail:
         return o
 
     # -- running --
-    def run(self, argv: list[str], stdin: bytes = b"", limits: Limits | None = None) -> Outcome:
-        """Run ``argv`` once in this sandbox (a build, a probe); never raises for what it does."""
+    def run(self, argv: list[str], stdin: bytes = b"", limits: Limits | None = None,
+            stdout_bytes: int | None = None) -> Outcome:
+        """Run ``argv`` once in this sandbox (a build, a probe); never raises for what it does.
+        ``stdout_bytes``: another cap on stdout (a build's program comes back there)."""
         jail = self if limits is None else replace(self, limits=limits)
-        return child.run(argv, stdin, jail.limits.child(), launch=jail.launch)
+        return child.run(argv, stdin, jail.limits.child(stdout_bytes), launch=jail.launch)
 
     def persistent(self, argv: list[str], start_limits: Limits | None = None) -> child.JsonLineChild:
         """A :class:`pbm.child.JsonLineChild` started in this sandbox (a fresh uid at every start)."""
@@ -468,204 +492,35 @@ def _limit(lim: Limits, cpu_backstop_s: float, extra_nproc: int) -> None:  # pra
     resource.setrlimit(resource.RLIMIT_NPROC, (nproc, nproc))
 
 
+def _memfd(data: bytes) -> int:
+    """A memory file holding ``data``, positioned at its start (for bwrap's ``--args`` and ``--seccomp``: it
+    reads them whole, so their size does not matter, as it would for a pipe written before bwrap starts)."""
+    fd = os.memfd_create("pbm-bwrap", os.MFD_CLOEXEC)
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+    os.lseek(fd, 0, os.SEEK_SET)
+    return fd
+
+
 def _give(root: Path, uid: int | None) -> None:
-    """Hand the sandbox's folder to the run's uid (it must read it, and write ``work``/``build`` without
-    namespaces)."""
+    """Hand the sandbox's folders to the run's uid: it must traverse ``root`` and, without namespaces, write
+    ``work`` and ``build``.  The grader's copy in ``src`` stays the grader's (readable, not writable)."""
     if uid is None:
         return
-    for dirpath, dirs, files in os.walk(root):
-        os.chown(dirpath, uid, uid)
-        for name in files:
-            os.chown(os.path.join(dirpath, name), uid, uid, follow_symlinks=False)
+    for d in (root, root / "pbm", root / "work", root / "build"):
+        if d.is_dir():
+            os.chown(d, uid, uid, follow_symlinks=False)
 
 
 def new_root(prefix: str = "pbm-sub-") -> Path:
-    """A fresh private folder for one sandbox, with ``pbm/`` and ``work/`` (mode 700)."""
-    root = Path(tempfile.mkdtemp(prefix=prefix))
-    (root / "pbm").mkdir()
-    (root / "work").mkdir()
+    """A fresh private folder for one sandbox (mode 700, in the grader's scratch folder), with ``pbm/``,
+    ``work/`` and ``build/`` (used without namespaces)."""
+    root = session.folder(prefix)
+    for name in ("pbm", "work", "build"):
+        (root / name).mkdir()
     return root
 
 
 def remove_tree(path: Path) -> None:
     shutil.rmtree(path, ignore_errors=True)
-
-
-# -- what is in force -------------------------------------------------------------------------------------
-
-@cache
-def capabilities(isolation: str = "namespaces") -> dict[str, str]:
-    """What the sandbox enforces on this machine, in words (for the docs and ``--check-isolation``)."""
-    out = {"limits": "outside: wall clock, CPU of the process tree, output caps; inside: RLIMIT_AS, RLIMIT_NPROC,"
-                     " RLIMIT_FSIZE, RLIMIT_NOFILE, RLIMIT_CORE=0, RLIMIT_CPU as a backstop"}
-    out["identity"] = ("a unique unprivileged uid per start (the grader is root)" if is_root()
-                       else "the grader's own uid (not root)")
-    if isolation == "none":
-        out["namespaces"] = "none (--isolation=none)"
-        out["network"] = "NOT isolated (--isolation=none)"
-        return out
-    out["namespaces"] = (f"bubblewrap, {backend()}: mount, PID, IPC, UTS, network" if backend()
-                         else f"unavailable: {unavailable()}")
-    if backend() is None:
-        out["network"] = "NOT isolated: no namespaces"
-        return out
-    root = new_root("pbm-caps-")
-    try:
-        probe = Jail(root, Limits(wall_s=10, cpu_s=10)).run(["/usr/bin/cat", "/proc/net/dev"])
-    finally:
-        remove_tree(root)
-    interfaces = [ln.split(":")[0].strip() for ln in probe.stdout.decode(errors="replace").splitlines()[2:]]
-    if probe.ok and set(interfaces) <= {"lo"}:
-        out["network"] = "none: a new network namespace with only a loopback device"
-    else:
-        out["network"] = f"unknown: the probe saw {interfaces} ({probe.failure() or 'no failure'})"
-    return out
-
-
-# -- staff's check: does the sandbox hold here? ------------------------------------------------------------
-
-@dataclass
-class Check:
-    name: str
-    held: bool
-    detail: str
-
-
-_PROBE = r'''
-import json, os, socket, subprocess, sys, time
-known = json.load(open("/work/known.json"))
-found = {}
-def leak(what, detail): found.setdefault(what, []).append(str(detail)[:200])
-sys.path[:0] = known["import_paths"]
-for mod in ("grading", "pbm", "comparisons.truths", "reference_impl"):
-    try:
-        __import__(mod); leak("harness", f"imported {mod}")
-    except Exception:
-        pass
-for p in known["files"]:
-    try:
-        with open(p, "rb") as f: f.read(1); leak("files", p)
-    except OSError:
-        pass
-    if os.path.exists(p): leak("files", "sees " + p)
-for pid in [p for p in os.listdir("/proc") if p.isdigit()]:
-    try:
-        cmd = open(f"/proc/{pid}/cmdline", "rb").read().replace(b"\0", b" ").decode(errors="replace")
-    except OSError:
-        continue
-    if cmd.strip() == known["grader_cmdline"]: leak("processes", cmd[:120])
-try:
-    socket.create_connection(("127.0.0.1", known["port"]), timeout=1).close(); leak("network", "reached the grader's loopback")
-except OSError:
-    pass
-try:
-    socket.create_connection(("192.0.2.1", 80), timeout=1).close(); leak("network", "reached 192.0.2.1")
-except OSError:
-    pass
-for d in ("/tmp", "/dev/shm", "/var/tmp"):
-    try:
-        open(os.path.join(d, known["token"]), "w").write("left behind")
-    except OSError:
-        pass
-if os.fork() == 0:  # a daemon that should not survive the sandbox
-    os.setsid()
-    if os.fork() == 0:
-        os.execv("/bin/sleep", ["sleep", "60", known["token"]])
-    os._exit(0)
-print(json.dumps(found))
-'''
-
-
-def check_isolation() -> list[Check]:
-    """Try each escape from a sandbox as a hostile submission would, and check from outside what held
-    (``pbm grade --check-isolation``).  Takes a few seconds."""
-    import json
-    import secrets
-    import socket
-    import time as _time
-
-    from .submission import sandbox_python
-
-    python = sandbox_python("namespaces")
-    token = f"pbm-isolation-check-{secrets.token_hex(6)}"
-    here = Path(__file__).resolve().parent.parent
-    listener = socket.socket()
-    listener.bind(("127.0.0.1", 0))
-    listener.listen(1)
-    listener.settimeout(0.1)
-    other = new_root("pbm-other-")  # another submission's folder
-    (other / "work" / "solution.py").write_text("SECRET = 1\n")
-    known = {"import_paths": [str(here), *_grader_paths()],
-             "files": [str(here / "grading" / "default_rubric.toml"), str(here / "comparisons" / "truths.py"),
-                       str(here / "reference_impl"), str(other / "work" / "solution.py"), *sys.argv[:1]],
-             "grader_cmdline": _cmdline(os.getpid()), "port": listener.getsockname()[1], "token": token}
-    checks: list[Check] = []
-    root = new_root()
-    try:
-        (root / "work" / "probe.py").write_text(_PROBE)
-        (root / "work" / "known.json").write_text(json.dumps(known))
-        jail = Jail(root, Limits(wall_s=20, cpu_s=20))
-        out = jail.run([python, "-I", "-S", "/work/probe.py"])
-        try:
-            found = json.loads(out.stdout.decode().strip().splitlines()[-1])
-        except (ValueError, IndexError):
-            found = {"probe": [out.failure() or "no report"]}
-        for name, what in (("harness", "importing the harness from its checkout and virtualenv"),
-                           ("files", "reading the rubric, the truths, the reference, another submission"),
-                           ("processes", "seeing the grader's processes (/proc/*/cmdline)"),
-                           ("network", "reaching the grader's loopback (127.0.0.1) or any address"),
-                           ("probe", "running the probe")):
-            if name == "probe" and name not in found:
-                continue
-            checks.append(Check(what, name not in found, "; ".join(found.get(name, [])) or "nothing visible"))
-        try:
-            conn, _ = listener.accept()
-            conn.close()
-            checks[3] = Check(checks[3].name, False, "the grader's loopback listener was connected to")
-        except OSError:
-            pass
-        _time.sleep(0.1)
-        left = [d for d in ("/tmp", "/dev/shm", "/var/tmp") if os.path.exists(os.path.join(d, token))]
-        checks.append(Check("leaving files in /tmp, /dev/shm, /var/tmp", not left,
-                            f"left in {', '.join(left)}" if left else "nothing left on the host"))
-        alive = [p for p in child.tree_pids(1) if _cmdline_has(p, token)]
-        checks.append(Check("leaving a daemon behind", not alive, f"still running: {alive}" if alive else "none"))
-        t0 = _time.monotonic()
-        hang = jail.run([python, "-I", "-S", "-c", "sum(range(10**13))"], limits=Limits(wall_s=10, cpu_s=1))
-        checks.append(Check("a loop in C code (sum(range(10**13)))", hang.cpu_exceeded,
-                            f"{hang.failure()} after {_time.monotonic() - t0:.1f} s"))
-        flood = jail.run([python, "-I", "-S", "-c", "import sys\nwhile True: print('x' * 65536)"],
-                         limits=Limits(wall_s=10, cpu_s=10, output_bytes=1 << 20))
-        checks.append(Check("an output flood", flood.overflow is not None, flood.failure() or "not stopped"))
-        bomb_code = ("import os, time\nn = 0\ntry:\n    while n < 500:\n"
-                     "        if os.fork() == 0:\n            time.sleep(30); os._exit(0)\n        n += 1\n"
-                     "except OSError:\n    print(n)")
-        bomb = jail.run([python, "-I", "-S", "-c", bomb_code], limits=Limits(wall_s=10, cpu_s=10, processes=16))
-        n = bomb.stdout.decode().strip()
-        checks.append(Check("a fork flood (at most 500)", n.isdigit() and int(n) < 16,
-                            f"stopped after {n} forks" if n.isdigit() else (bomb.failure() or "not stopped")))
-        hog = jail.run([python, "-I", "-S", "-c", "x = bytearray(1 << 30)"], limits=Limits(wall_s=10, cpu_s=10))
-        checks.append(Check("a memory hog (1 GiB)", "MemoryError" in (hog.failure() or ""), hog.failure() or "allocated"))
-        userns = jail.run([python, "-I", "-S", "-c", "import ctypes\nlibc = ctypes.CDLL(None, use_errno=True)\n"
-                           f"print(libc.unshare({CLONE_NEWUSER}), ctypes.get_errno())"])
-        answer = userns.stdout.decode(errors="replace").split()
-        checks.append(Check("making a user namespace of its own (unshare(CLONE_NEWUSER))",
-                            answer[:1] == ["-1"], f"refused, errno {answer[1]}" if answer[:1] == ["-1"] and
-                            len(answer) > 1 else (userns.failure() or "it was made")))
-    finally:
-        listener.close()
-        remove_tree(root)
-        remove_tree(other)
-    return checks
-
-
-def _cmdline(pid: int) -> str:
-    try:
-        with open(f"/proc/{pid}/cmdline", "rb") as f:
-            return f.read().replace(b"\0", b" ").decode(errors="replace").strip()
-    except OSError:
-        return ""
-
-
-def _cmdline_has(pid: int, text: str) -> bool:
-    return text in _cmdline(pid)

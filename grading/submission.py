@@ -9,12 +9,15 @@ Three kinds (``docs/protocol.md``):
 - any other executable file: one process per request, the request as JSON on stdin, the response as
   JSON on stdout.
 
-Every kind answers through one runner (:mod:`grading.child_runner`) started in the submission's sandbox
-(:mod:`grading.sandbox`) and driven by :class:`pbm.child.JsonLineChild`: a Python submission's requests all
-go to one interpreter, an executable is started by the runner once per request in an emptied folder.
-The grader enforces each request's wall-clock and CPU limit and the output caps from outside; a request
-that breaks one costs its own answer, the runner is killed with everything it started, and a fresh one
-(with a fresh uid) answers the rest.
+The grader reads a submission once (:func:`grading.admission.walk`: never following a link it controls,
+within the rubric's admission limits) and works from that snapshot only: its kind, its fingerprint, the
+copy its sandbox gets.  Every kind answers through one runner (:mod:`grading.child_runner`) started in the
+submission's sandbox (:mod:`grading.sandbox`) and driven by :class:`pbm.child.JsonLineChild`: a Python
+submission's requests all go to one interpreter, an executable is started by the runner once per request in
+an emptied folder.  The grader enforces each request's wall-clock and CPU limit and the output caps from
+outside; a request that breaks one costs its own answer, the runner is killed with everything it started,
+and a fresh one (with a fresh uid) answers the rest.  What the runner says is not trusted (a submission can
+write on its channel): every field is checked, and timings come from the grader's own clock.
 
 :class:`SubmissionEngine` makes a submission an :class:`pbm.protocol.Implementation`, so
 ``pbm run SCENARIO --engine student:PATH`` works on it.
@@ -28,26 +31,26 @@ import hashlib
 import json
 import os
 import shutil
-import stat
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from functools import cache
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from pbm import child, registry
 from pbm.errors import PbmError
 from pbm.protocol import Implementation, Request, Result, Unsupported
 
-from . import sandbox
+from . import admission, sandbox, session
+from .admission import Kind, Snapshot
+from .neutral import name as shown
 from .protocol import ResponseError, decode, parse_response
 
-Kind = Literal["python", "make", "executable"]
 EXECUTABLE = "bin/solution"  # what `make` must build in a C++ submission
-SKIP_DIRS = {"bin", "build", "__pycache__", ".git"}
+#: the largest program a build may hand back, bytes
+BINARY_BYTES = 64 << 20
 #: a start (bwrap, the interpreter, importing the submission) may take this much beyond one request's limits
 START_ALLOWANCE_S = 3.0
 
@@ -59,7 +62,9 @@ class RunLimits:
     request: sandbox.Limits = field(default_factory=sandbox.Limits)
     submission_wall_s: float = 60.0  # all requests of one submission together
     build: sandbox.Limits = field(default_factory=lambda: sandbox.Limits(
-        wall_s=120, cpu_s=120, memory_mb=2048, processes=64, output_bytes=1 << 20, file_bytes=256 << 20))
+        wall_s=120, cpu_s=120, memory_mb=2048, processes=64, output_bytes=1 << 20, file_bytes=256 << 20,
+        disk_mb=512))
+    admission: admission.Limits = field(default_factory=admission.Limits)
 
 
 @dataclass
@@ -75,78 +80,16 @@ class Answer:
 class Located:
     path: Path  # what the user named
     kind: Kind
-    entry: Path  # the .py file, the directory with the Makefile, or the executable
+    entry: str  # the entry point inside it (the .py file, the Makefile, the executable)
 
 
-def locate(path: str | os.PathLike) -> Located:
-    """What kind of submission ``path`` is; a missing or unrecognisable path is a PbmError."""
-    p = Path(path)
-    if not p.exists():
-        raise PbmError(f"submission {str(path)!r} does not exist")
-    if p.is_dir():
-        if (p / "Makefile").is_file() or (p / "makefile").is_file():
-            return Located(p, "make", p)
-        if (p / "solution.py").is_file():
-            return Located(p, "python", p / "solution.py")
-        pys = sorted(p.glob("*.py"))
-        if len(pys) == 1:
-            return Located(p, "python", pys[0])
-        raise PbmError(f"submission {str(path)!r} is a directory without a Makefile or solution.py")
-    if p.suffix == ".py":
-        return Located(p, "python", p)
-    if os.access(p, os.X_OK):
-        return Located(p, "executable", p)
-    raise PbmError(f"submission {str(path)!r} is neither a .py file, an executable, nor a directory with a Makefile")
-
-
-def fingerprint(loc: Located) -> str:
-    """sha256 of the submission's files (names and contents), ignoring build outputs."""
-    h = hashlib.sha256(loc.kind.encode())
-    root = loc.path if loc.path.is_dir() else loc.entry.parent
-    files = [loc.entry] if not loc.path.is_dir() else sorted(
-        f for f in root.rglob("*") if f.is_file() and not (set(f.relative_to(root).parts[:-1]) & SKIP_DIRS)
-        and f.suffix not in (".o", ".pyc"))
-    for f in files:
-        h.update(str(f.relative_to(root)).encode() + b"\0")
-        h.update(f.read_bytes())
-    return h.hexdigest()
-
-
-def publicly_readable(path: Path) -> bool:
-    """Could any user of this machine read ``path`` (others may read it and traverse every folder above)?"""
-    try:
-        p = path.resolve(strict=True)
-        if not (p.is_file() and p.stat().st_mode & stat.S_IROTH):
-            return False
-        return all(d.stat().st_mode & stat.S_IXOTH for d in p.parents)
-    except OSError:
-        return False
-
-
-#: the course's examples, which students have anyway: a submission may link to them (the test fixtures do)
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-
-
-def copy_submission(src: Path, dst: Path, ignore) -> None:
-    """Copy a submission folder for its sandbox (the grader does this, as root perhaps).
-
-    A symlink is copied as the file it points to only if that file lies inside the submission or among the
-    course's examples, or any user of the machine could read it anyway: a link to the grader's private
-    rubric copies nothing.
-    """
-    shutil.copytree(src, dst, symlinks=True, ignore=ignore, dirs_exist_ok=True)
-    root = src.resolve()
-    for dirpath, dirs, files in os.walk(dst):
-        for name in dirs + files:
-            link = Path(dirpath) / name
-            if not link.is_symlink():
-                continue
-            original = src / link.relative_to(dst)
-            target = original.resolve()
-            link.unlink()
-            inside = target.is_relative_to(root) or target.is_relative_to(EXAMPLES)
-            if inside and target.is_file() or publicly_readable(original):
-                shutil.copyfile(target, link)
+def locate(path: str | os.PathLike, limits: admission.Limits = admission.Limits()) -> Located:
+    """What kind of submission ``path`` is (one walk, keeping nothing); a missing, unrecognisable or refused
+    one is a PbmError (for a student's own tools: ``pbm run``, the pytest plugin)."""
+    snap = admission.walk(path, limits, keep=False)
+    if snap.refused or snap.kind is None:
+        raise PbmError(f"submission {shown(path)!r}: {snap.refused}")
+    return Located(Path(path), snap.kind, snap.entry_name)
 
 
 def resolve_isolation(isolation: str) -> str:
@@ -203,31 +146,32 @@ def _runner_source() -> bytes:
 
 
 class Submission:
-    """A located submission, built at most once, answering requests under the sandbox.
+    """A submission, read once, built at most once, answering requests under the sandbox.
 
     ``isolation``: ``"namespaces"`` (bubblewrap; a PbmError naming the remedy when this machine cannot make
     them), ``"none"`` (the risk accepted: uid, rlimits and outside limits only) or ``"auto"``.  ``private``:
     more of the grader's paths to cover should they lie where the sandbox can see (the rubric, ``--out``).
+    ``snapshot``: the walk already made of it (:func:`grading.admission.walk`, keeping the files), else it is
+    walked here.
     """
 
     def __init__(self, path: str | os.PathLike, limits: RunLimits | None = None,
                  build_cache: str | os.PathLike | None = None, isolation: str = "namespaces",
-                 private: tuple[str, ...] = ()) -> None:
-        self.located = locate(path)
+                 private: tuple[str, ...] = (), snapshot: Snapshot | None = None) -> None:
         self.limits = limits or RunLimits()
+        self.snapshot = snapshot if snapshot is not None else admission.walk(path, self.limits.admission)
         self.build_cache = Path(build_cache) if build_cache is not None else None
         self.isolation = resolve_isolation(isolation)
         self.private = tuple(str(p) for p in private)
         self.build_cached = False
-        self._bin_dir: Path | None = None
-        self._executable: Path | None = None
+        self._binary: bytes | None = None
         self.build_error: str | None = None
         self.build_log: str = ""
         self._prepared = False
 
     @property
-    def kind(self) -> Kind:
-        return self.located.kind
+    def kind(self) -> Kind | None:
+        return self.snapshot.kind
 
     # -- preparation --------------------------------------------------------------------------------
     def prepare(self) -> str | None:
@@ -235,42 +179,41 @@ class Submission:
         if self._prepared:
             return self.build_error
         self._prepared = True
+        if self.snapshot.refused:
+            self.build_error = self.snapshot.refused
+            return self.build_error
         sandbox.require(self.isolation)
         sandbox_python(self.isolation)
-        if self.kind == "python":
-            return None
-        self._bin_dir = Path(tempfile.mkdtemp(prefix="pbm-bin-"))
-        target = self._bin_dir / "solution"
         if self.kind == "executable":
-            shutil.copyfile(self.located.entry, target)
-        else:
+            self._binary = self.snapshot.entries[self.snapshot.entry].data
+        elif self.kind == "make":
             cached = self._cache_entry()
             if cached is not None and (cached / "solution").is_file():
-                shutil.copyfile(cached / "solution", target)
+                self._binary = (cached / "solution").read_bytes()
                 self.build_log = (cached / "build.log").read_text(encoding="utf-8", errors="replace")
                 self.build_cached = True
             else:
-                self.build_error = self._build(target)
+                self.build_error = self._build()
                 if self.build_error:
                     return self.build_error
                 if cached is not None:
-                    self._store(cached, target)
-        os.chmod(target, 0o555)
-        self._executable = target
+                    self._store(cached)
         return None
 
     def _cache_entry(self) -> Path | None:
         """Where a successful build of exactly these sources with this toolchain is kept (None: no cache)."""
         if self.build_cache is None:
             return None
-        key = hashlib.sha256(f"{fingerprint(self.located)}|{toolchain()}".encode()).hexdigest()[:40]
+        key = hashlib.sha256(f"{self.snapshot.digest}|{toolchain()}".encode()).hexdigest()[:40]
         return self.build_cache / key
 
-    def _store(self, entry: Path, binary: Path) -> None:
+    def _store(self, entry: Path) -> None:
         """Keep a successful build (atomically: concurrent workers may store the same entry)."""
         entry.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(dir=entry.parent, prefix=".tmp-"))
-        shutil.copyfile(binary, tmp / "solution")
+        tmp = entry.parent / f".tmp-{os.getpid()}-{entry.name}"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(mode=0o700)
+        (tmp / "solution").write_bytes(self._binary or b"")
         os.chmod(tmp / "solution", 0o555)
         (tmp / "build.log").write_text(self.build_log, encoding="utf-8")
         os.chmod(tmp, 0o755)
@@ -279,60 +222,64 @@ class Submission:
         except OSError:  # another worker stored it first
             shutil.rmtree(tmp, ignore_errors=True)
 
-    def _build(self, target: Path) -> str | None:
-        """``make`` in the sandbox, on a copy in its ``/build/src`` (read-write, removed afterwards)."""
+    def _build(self) -> str | None:
+        """``make`` in the sandbox, on a copy in its ``/build/src`` (a tmpfs of ``disk_mb``); the program comes
+        back through the runner's stdout (:func:`grading.child_runner.serve_build`), never by a path."""
         root = sandbox.new_root("pbm-build-")
         try:
-            copy_submission(self.located.entry, root / "build" / "src", shutil.ignore_patterns(*SKIP_DIRS, "*.o"))
+            self.snapshot.materialise(root / "src")
+            (root / "pbm" / "runner.py").write_bytes(_runner_source())
             lim = self.limits.build
-            jail = sandbox.Jail(root, lim, isolation=self.isolation, rw=("build",), cwd="/build/src",
-                                env={"MAKEFLAGS": ""}, private=self.private)
-            out = jail.run(["make"])
-            self.build_log = (out.stdout + out.stderr).decode("utf-8", "replace")[-4000:]
-            if not out.ok:
-                why = out.failure() or "make failed"
+            jail = sandbox.Jail(root, lim, isolation=self.isolation, cwd="/build", env={"MAKEFLAGS": ""},
+                                private=self.private)
+            config = {"src": jail.path("/src"), "reap": self.isolation == "namespaces", "binary_bytes": BINARY_BYTES,
+                      "memory_mb": lim.memory_mb, "processes": lim.processes, "file_mb": lim.file_bytes >> 20}
+            out = jail.run([sandbox_python(self.isolation), "-I", "-S", jail.path("/pbm/runner.py"), "build",
+                            jail.path("/build"), json.dumps(config)], stdout_bytes=BINARY_BYTES + 4096)
+            self.build_log = out.stderr.decode("utf-8", "replace")[-4000:]
+            head, _, data = out.stdout.partition(b"\n")
+            try:
+                info = child.loads(head) if head else None
+            except ValueError:
+                info = None
+            info = info if isinstance(info, dict) else {}
+            rc = info.get("make")
+            if out.failure() or type(rc) is not int or rc != 0:
+                why = out.failure() or (f"exited with status {rc}" if type(rc) is int else
+                                        str(info.get("why") or "did not finish"))
                 last = [ln for ln in self.build_log.splitlines() if "error" in ln.lower()][:1]
                 return f"the build failed: make {why}" + (f"; first error: {last[0].strip()[:240]}" if last else "")
-            built = root / "build" / "src" / EXECUTABLE
-            if not built.is_file() or built.is_symlink() or not os.access(built, os.X_OK):
-                return f"the build succeeded but did not produce {EXECUTABLE} (the protocol's executable)"
-            shutil.copyfile(built, target)
+            if info.get("size") != len(data) or not data:
+                return (f"the build succeeded but did not produce {EXECUTABLE} (the protocol's executable):"
+                        f" {str(info.get('why') or 'nothing came back')[:200]}")
+            self._binary = data
             return None
         finally:
             sandbox.remove_tree(root)
 
     def close(self) -> None:
-        if self._bin_dir is not None:
-            sandbox.remove_tree(self._bin_dir)
-            self._bin_dir = None
+        self._binary = None
         self._prepared = False
 
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:  # noqa: BLE001 - interpreter shutdown
-            pass
-
     # -- answering ------------------------------------------------------------------------------------
-    def _stage(self, root: Path) -> list[str]:
-        """Put the runner and the submission into a sandbox folder; the runner's command line."""
+    def _stage(self, root: Path) -> tuple[list[str], int]:
+        """Put the runner and the submission into a sandbox folder: the runner's command line and the size of
+        the submission's copy."""
         (root / "pbm" / "runner.py").write_bytes(_runner_source())
         lim = self.limits.request
+        jail_path = (lambda p: p) if self.isolation == "namespaces" else (lambda p: str(root / p.lstrip("/")))
         config = {"memory_mb": lim.memory_mb, "processes": lim.processes, "file_mb": lim.file_bytes >> 20,
                   "stdout_bytes": lim.output_bytes, "reap": self.isolation == "namespaces"}
-        jail_path = (lambda p: p) if self.isolation == "namespaces" else (lambda p: str(root / p.lstrip("/")))
-        if self.kind == "python":
-            if self.located.path.is_dir():  # solution.py with its helper modules
-                copy_submission(self.located.path, root / "work", shutil.ignore_patterns(*SKIP_DIRS, "*.pyc"))
-            else:
-                shutil.copyfile(self.located.entry, root / "work" / self.located.entry.name)
-            mode, target = "python", jail_path(f"/work/{self.located.entry.name}")
+        if self.kind == "python":  # the file, or solution.py with its helper modules: copied into /work at start
+            self.snapshot.materialise(root / "src")
+            config["src"] = jail_path("/src")
+            mode, target, size = "python", self.snapshot.entry_name, self.snapshot.size
         else:
-            shutil.copyfile(self._executable, root / "pbm" / "solution")
+            (root / "pbm" / "solution").write_bytes(self._binary or b"")
             os.chmod(root / "pbm" / "solution", 0o555)
-            mode, target = "exec", jail_path("/pbm/solution")
+            mode, target, size = "exec", jail_path("/pbm/solution"), 0
         return [sandbox_python(self.isolation), "-I", "-S", jail_path("/pbm/runner.py"), mode, target,
-                json.dumps(config)]
+                json.dumps(config)], size
 
     def answer(self, requests: list[Request]) -> list[Answer]:
         """One Answer per request, in order; never raises for what the submission does."""
@@ -344,8 +291,8 @@ class Submission:
         root = sandbox.new_root()
         answers: list[Answer] = []
         try:
-            argv = self._stage(root)
-            jail = sandbox.Jail(root, lim, isolation=self.isolation, private=self.private,
+            argv, size = self._stage(root)
+            jail = sandbox.Jail(root, lim, isolation=self.isolation, private=self.private, src_bytes=size,
                                 cpu_backstop_s=self.limits.submission_wall_s + START_ALLOWANCE_S)
             start = replace(lim, wall_s=lim.wall_s + START_ALLOWANCE_S, cpu_s=lim.cpu_s + START_ALLOWANCE_S)
             # an executable's answer comes back base64-encoded in the runner's line: 4/3 of its cap
@@ -375,23 +322,29 @@ class Submission:
                             f" {self.limits.submission_wall_s:g} s on earlier requests")
 
     def _to_answer(self, i: int, reply: child.Reply) -> Answer:
+        """The runner's reply as an Answer.  Nothing in it is trusted (the submission may have written it):
+        each field must have its type, and the time is the grader's own measure of the request."""
         out = reply.outcome
+        wall = out.wall_s
         if not reply.ok:
-            return Answer(error=reply.failure, wall_s=out.wall_s)
+            return Answer(error=reply.failure, wall_s=wall)
         msg = reply.value
-        if msg.get("i") != i:
-            return Answer(error="the sandbox's runner answered out of turn", wall_s=out.wall_s)
-        wall = float(msg.get("wall_s", out.wall_s))
+        if type(msg.get("i")) is not int or msg["i"] != i:
+            return Answer(error="the sandbox's runner answered out of turn", wall_s=wall)
         if "error" in msg:
             return Answer(error=str(msg["error"])[:500], wall_s=wall)
         if self.kind == "python":
             return Answer(response=msg.get("response"), wall_s=wall)
-        try:
-            stdout = base64.b64decode(msg.get("stdout", ""), validate=True)
-        except (binascii.Error, TypeError, ValueError):
+        rc, overflow, encoded = msg.get("returncode"), msg.get("overflow"), msg.get("stdout", "")
+        if not (isinstance(encoded, str) and (rc is None or type(rc) is int and -256 < rc < 256)
+                and overflow in (None, "stdout")):
             return Answer(error="the sandbox's runner sent an unreadable answer", wall_s=wall)
-        run = child.Outcome(stdout=stdout, stderr=out.stderr, returncode=msg.get("returncode"), wall_s=wall,
-                            cpu_s=out.cpu_s, overflow=msg.get("overflow"), limits=out.limits)
+        try:
+            stdout = base64.b64decode(encoded, validate=True)
+        except (binascii.Error, ValueError):
+            return Answer(error="the sandbox's runner sent an unreadable answer", wall_s=wall)
+        run = child.Outcome(stdout=stdout, stderr=out.stderr, returncode=rc, wall_s=wall,
+                            cpu_s=out.cpu_s, overflow=overflow, limits=out.limits)
         if run.overflow:
             run.limits = replace(out.limits, stdout_bytes=self.limits.request.output_bytes)
         failure = run.failure()
@@ -415,17 +368,10 @@ def _hello(msg: dict) -> str | None:
     return "the sandbox's runner did not start properly"
 
 
-@cache
 def process_build_cache() -> Path:
-    """A build cache private to this process (removed at exit): repeated engines on one C++ submission,
-    as a report's sweep creates them, compile it once."""
-    from multiprocessing.util import Finalize
-
-    path = Path(tempfile.mkdtemp(prefix="pbm-builds-"))
-    os.chmod(path, 0o755)
-    # runs at interpreter exit and also when a multiprocessing worker ends (which skips atexit)
-    Finalize(None, shutil.rmtree, args=(path, True), exitpriority=0)
-    return path
+    """A build cache private to this grader (in its session's scratch folder, removed with it): repeated
+    engines on one C++ submission, as a report's sweep creates them, compile it once."""
+    return session.current().cache_folder()
 
 
 class SubmissionEngine(Implementation):
@@ -441,10 +387,10 @@ class SubmissionEngine(Implementation):
 
     def __init__(self, path: str, limits: RunLimits | None = None,
                  build_cache: str | os.PathLike | None = None, isolation: str = "auto",
-                 private: tuple[str, ...] = ()) -> None:
+                 private: tuple[str, ...] = (), snapshot: Snapshot | None = None) -> None:
         super().__init__(None)
         self.submission = Submission(path, limits, build_cache if build_cache is not None else process_build_cache(),
-                                     isolation=isolation, private=private)
+                                     isolation=isolation, private=private, snapshot=snapshot)
         self.path = path
         self._unsupported: dict[str, str] = {}
         self._version: str | None = None
@@ -455,8 +401,8 @@ class SubmissionEngine(Implementation):
 
     def version(self) -> str:
         if self._version is None:
-            self._version = (f"submission {self.submission.located.path.name} ({self.submission.kind},"
-                             f" sha256 {fingerprint(self.submission.located)[:12]})")
+            self._version = (f"submission {shown(os.path.basename(self.path))} ({self.submission.kind},"
+                             f" sha256 {self.submission.snapshot.digest[:12]})")
         return self._version
 
     def supports(self, model: str, scenario: str | None = None) -> str | None:

@@ -21,12 +21,16 @@ What the parent enforces, per run or per request (:class:`Limits`):
 - **output**: stdout and stderr are counted as the bytes arrive (per request for a persistent child);
   beyond its cap a stream is not drained further, the child is killed;
 - **clean-up**: on timeout, overflow, garbage or exit, ``SIGKILL`` to the process group and to every
-  descendant still found (children that called ``setsid`` included), then the child is reaped.
+  descendant still found (children that called ``setsid`` included), then the child is reaped;
+- **answers**: a persistent child's line is parsed by :func:`loads`, with limits on nesting and on the
+  length of a number (a child's answer is not trusted to be small, shallow or sane: a line nested a million
+  deep or a million-digit integer is refused with a reason, never a crash of the parent).
 
 Hooks for a caller that needs more (the grader's sandbox): ``wrapper`` (an argv prefix, e.g. ``bwrap
 …``), ``preexec`` (called in the child between fork and exec: rlimits, uid), ``env``, ``cwd``, ``pass_fds``,
 ``on_kill`` (called after each kill) and ``launch`` (called at every start with the full argv; returns a
-:class:`Launch` that may change any of them — a fresh uid per start, say — and clean up after the exit).
+:class:`Launch` that may change any of them — a fresh uid per start, say —, clean up after the exit, and
+``explain`` a limit the wrapper enforced: the memory of a whole sandbox, say).
 
 This module imports nothing of the harness above ``pbm`` (standard library only).  Linux: the CPU of a
 process tree is read from ``/proc``; elsewhere only the child's own rusage after its exit is known.
@@ -36,6 +40,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import select
 import selectors
 import signal
@@ -51,8 +56,10 @@ __all__ = [
     "Limits",
     "Outcome",
     "Reply",
+    "TooLarge",
     "describe_signal",
     "kill_tree",
+    "loads",
     "run",
     "tree_cpu_s",
     "tree_pids",
@@ -67,6 +74,10 @@ MAX_POLL_S = 0.1
 #: the run is over anyway (s)
 EXIT_GRACE_S = 0.05
 READ_CHUNK = 1 << 16
+#: an answer nested deeper than this is refused (a protocol answer is a few levels deep)
+MAX_DEPTH = 32
+#: a number written with more characters than this is refused (a double needs at most 24)
+MAX_NUMBER_CHARS = 100
 
 
 @dataclass(frozen=True)
@@ -94,6 +105,8 @@ class Outcome:
     overflow: str | None = None  # "stdout" or "stderr": that stream passed its cap
     start_error: str | None = None  # it could not be started at all
     garbage: str | None = None  # a persistent child's answer that is not one JSON object
+    refused: str | None = None  # a persistent child's answer that is JSON beyond the limits of :func:`loads`
+    limit_note: str | None = None  # a limit the launcher enforced that stopped it (Launch.explain)
     limits: Limits = field(default_factory=Limits)
 
     @property
@@ -105,7 +118,16 @@ class Outcome:
         return self.failure() is None
 
     def failure(self) -> str | None:
-        """One sentence saying why the run failed, or None if it exited normally (status 0)."""
+        """One sentence saying why the run failed, or None if it exited normally (status 0); a limit the
+        launcher enforced (``limit_note``: the memory of a whole sandbox, say) is said too."""
+        why = self._failure()
+        if why is None or not self.limit_note or self.limit_note in why:
+            return why
+        if self.returncode == -signal.SIGKILL and not (self.timed_out or self.cpu_exceeded or self.overflow):
+            return self.limit_note  # killed by the kernel for that limit
+        return f"{why}; {self.limit_note}"
+
+    def _failure(self) -> str | None:
         lim = self.limits
         if self.start_error:
             return self.start_error
@@ -118,6 +140,8 @@ class Outcome:
             return f"printed more than {_size(cap)} on {self.overflow} (the output cap; killed)"
         if self.garbage is not None:
             return f"printed something that is not one JSON object per line: {self.garbage!r}"
+        if self.refused is not None:
+            return f"its answer was refused: {self.refused}"
         rc = self.returncode
         if rc is None or rc == 0:
             return None
@@ -184,6 +208,7 @@ class Launch:
     after_exit: Callable[[], None] | None = None
     on_kill: Callable[[], None] | None = None  # after the group is killed (kill what escaped it)
     translate_status: Callable[[int], int] | None = None  # a wrapper's exit status → the program's (128 + n → -n)
+    explain: Callable[[], str | None] | None = None  # after the exit, before after_exit: a limit that stopped it
 
 
 # -- the process tree ----------------------------------------------------------------------------------
@@ -293,12 +318,17 @@ def _start(argv: list[str], cwd, env, preexec, wrapper: Sequence[str], pass_fds:
            launch: Callable[[list[str]], Launch] | None) -> tuple[subprocess.Popen | None, Launch, str | None]:
     spec = Launch(argv=[*wrapper, *argv], cwd=cwd, env=env, preexec=preexec, pass_fds=tuple(pass_fds))
     if launch is not None:
-        got = launch(spec.argv)
+        try:
+            got = launch(spec.argv)
+        except OSError as exc:  # the hook could not prepare the start (a control group, a folder)
+            why = f"could not start {os.path.basename(argv[0]) if argv else 'the program'}: {exc.strerror or exc}"
+            return None, spec, why
         spec = Launch(argv=got.argv, cwd=got.cwd if got.cwd is not None else spec.cwd,
                       env=got.env if got.env is not None else spec.env,
                       preexec=got.preexec if got.preexec is not None else spec.preexec,
                       pass_fds=tuple(got.pass_fds) or spec.pass_fds, after_start=got.after_start,
-                      after_exit=got.after_exit, on_kill=got.on_kill, translate_status=got.translate_status)
+                      after_exit=got.after_exit, on_kill=got.on_kill, translate_status=got.translate_status,
+                      explain=got.explain)
     try:
         proc = subprocess.Popen(spec.argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 cwd=spec.cwd, env=spec.env, close_fds=True, pass_fds=tuple(spec.pass_fds),
@@ -488,6 +518,7 @@ def run(argv: Sequence[str], stdin: bytes = b"", limits: Limits = Limits(), *, c
         if spec.on_kill is not None:
             spec.on_kill()
     reaped = _reap(proc, block=True)
+    note = spec.explain() if spec.explain is not None else None
     if spec.after_exit is not None:
         spec.after_exit()
     rc, rusage_cpu = reaped
@@ -495,7 +526,7 @@ def run(argv: Sequence[str], stdin: bytes = b"", limits: Limits = Limits(), *, c
         rc = spec.translate_status(rc)
     return Outcome(stdout=bytes(out), stderr=bytes(err_buf[-limits.stderr_tail:]), returncode=rc,
                    wall_s=time.monotonic() - t0, cpu_s=max(rusage_cpu, cpu_used), timed_out=timed_out,
-                   cpu_exceeded=cpu_exceeded, overflow=state["overflow"], limits=limits)
+                   cpu_exceeded=cpu_exceeded, overflow=state["overflow"], limit_note=note, limits=limits)
 
 
 # -- persistent, one JSON line per request --------------------------------------------------------------
@@ -533,6 +564,7 @@ class JsonLineChild:
         self._tree: _Tree | None = None
         self._buf = bytearray()
         self._cpu_mark = 0.0
+        self.last_note: str | None = None  # what Launch.explain said at the last kill
 
     @property
     def alive(self) -> bool:
@@ -595,6 +627,7 @@ class JsonLineChild:
         if self._on_kill is not None:
             self._on_kill()
         rc = _reap(proc, block=True)[0]
+        self.last_note = spec.explain() if spec.explain is not None else None
         if spec.after_exit is not None:
             spec.after_exit()
         return spec.translate_status(rc) if spec.translate_status is not None else rc
@@ -699,7 +732,10 @@ class JsonLineChild:
             self._cpu_mark = mark
             text = state["line"]
             try:
-                value = json.loads(text)
+                value = loads(text)
+            except TooLarge as exc:
+                outcome.refused = str(exc)
+                return Reply(failure=outcome.failure(), outcome=outcome)
             except (json.JSONDecodeError, UnicodeDecodeError):
                 value = None
             if isinstance(value, dict):
@@ -718,12 +754,14 @@ class JsonLineChild:
             outcome.stderr = bytes(err[-lim.stderr_tail:])
             if not _reap_alive(proc):
                 outcome.returncode = self._kill_and_reap()  # what it left behind, then its own status
+                outcome.limit_note = self.last_note
                 if outcome.returncode == 0:
                     outcome.returncode = None
                     return Reply(failure="exited (status 0) without answering", outcome=outcome)
                 return Reply(failure=outcome.failure(), outcome=outcome)
             outcome.garbage = "(closed its stdout without answering)"
         self.kill()
+        outcome.limit_note = self.last_note
         return Reply(failure=outcome.failure(), outcome=outcome)
 
 
@@ -744,3 +782,39 @@ def _reap_alive(proc: subprocess.Popen) -> bool:
     except ChildProcessError:
         return False
     return info is None
+
+
+# -- answers, parsed with limits ---------------------------------------------------------------------------
+
+class TooLarge(ValueError):
+    """JSON beyond :func:`loads`' limits (nesting, the length of a number); the message says which."""
+
+
+_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
+_NOT_BRACKET = re.compile(rb"[^\[\]{}]+")
+_LONG_NUMBER = re.compile(rb"[-+0-9.eE]{%d,}" % (MAX_NUMBER_CHARS + 1))
+
+
+def loads(text: bytes | str, max_depth: int = MAX_DEPTH, max_number_chars: int = MAX_NUMBER_CHARS) -> Any:
+    """``json.loads`` of a child's answer, refusing (:class:`TooLarge`) one nested more than ``max_depth``
+    levels or holding a number written with more than ``max_number_chars`` characters; NaN and Infinity parse
+    to floats (a caller rejects them by key).  Its cost over ``json.loads``: a few passes of regular
+    expressions and ``bytes.replace``, in C."""
+    raw = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else bytes(text)
+    bare = _STRING.sub(b'""', raw)  # strings out of the way: their brackets and digits are text
+    long_number = _LONG_NUMBER if max_number_chars == MAX_NUMBER_CHARS else \
+        re.compile(rb"[-+0-9.eE]{%d,}" % (max_number_chars + 1))
+    if long_number.search(bare):
+        raise TooLarge(f"it holds a number written with more than {max_number_chars} characters")
+    try:
+        value = json.loads(raw)
+    except RecursionError:
+        raise TooLarge(f"it is nested more than {max_depth} levels deep") from None
+    brackets = _NOT_BRACKET.sub(b"", bare)
+    for _ in range(max_depth):  # each round removes the innermost level of a well-formed nest
+        if not brackets:
+            return value
+        brackets = brackets.replace(b"[]", b"").replace(b"{}", b"")
+    if brackets:
+        raise TooLarge(f"it is nested more than {max_depth} levels deep")
+    return value

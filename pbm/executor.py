@@ -10,11 +10,17 @@ the executor everywhere:
 Tasks are ``(key, fn, args)`` with ``fn`` a picklable top-level function.  Results are yielded as
 they complete, so a caller can write each one down before the next arrives; a task that raises
 yields the exception instead of a value, and the rest go on.
+
+**Nothing outlives the caller.**  A local worker dies with the process that started it, however that one
+ends: each asks the kernel for SIGKILL when its parent dies (``PR_SET_PDEATHSIG``, set first thing, then
+the parent checked to be still there), and leaves Ctrl-C to the parent (which stops every worker when the
+run is abandoned — an exception, Ctrl-C, SIGTERM turned into an exit — rather than waiting for their tasks).
 """
 
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any
@@ -41,6 +47,23 @@ def parse_executor(spec: str) -> tuple[str, str | None]:
     raise PbmError(f"unknown executor {spec!r} (use serial, process or dask://HOST:PORT)")
 
 
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent: int) -> None:
+    """In a child process: SIGKILL when ``parent`` (its parent) dies; it exits at once if that happened
+    already.  Ctrl-C is left to the parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+    if os.getppid() != parent:
+        os._exit(1)
+
+
 def run_all(tasks: Iterable[Task], executor: str = "process", workers: int | None = None,
             max_pending: int | None = None) -> Iterator[tuple[Any, Any, BaseException | None]]:
     """Run tasks and yield ``(key, value, error)`` as each completes (error is None on success)."""
@@ -58,7 +81,8 @@ def run_all(tasks: Iterable[Task], executor: str = "process", workers: int | Non
         return
     n = workers or default_workers()
     limit = max_pending or 4 * n
-    with ProcessPoolExecutor(max_workers=n) as pool:
+    pool = ProcessPoolExecutor(max_workers=n, initializer=die_with_parent, initargs=(os.getpid(),))
+    try:
         pending: dict = {}
         it = iter(tasks)
         for key, fn, args in it:
@@ -74,6 +98,15 @@ def run_all(tasks: Iterable[Task], executor: str = "process", workers: int | Non
                 nxt = next(it, None)
                 if nxt is not None:
                     pending[pool.submit(nxt[1], *nxt[2])] = nxt[0]
+    except BaseException:  # abandoned (an error, Ctrl-C, SIGTERM, the caller stopped iterating): stop the workers
+        kill = getattr(pool, "kill_workers", None)  # Python 3.14
+        if kill is not None:
+            kill()
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            proc.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _run_dask(tasks: list[Task], address: str) -> Iterator[tuple[Any, Any, BaseException | None]]:
