@@ -191,11 +191,18 @@ class Group:
             parent = os.path.join(c.base, session)
             d = os.path.join(parent, f"s{os.getpid()}-{Group._counter}")
             try:
-                if not os.path.isdir(parent):
-                    os.makedirs(parent, exist_ok=True)
-                    if c.version == 2:
-                        _write(os.path.join(parent, "cgroup.subtree_control"), " ".join(f"+{x}" for x in CONTROLLERS))
-                os.mkdir(d)
+                for attempt in range(3):  # the session's group goes when its last sandbox's does: make it again
+                    if not os.path.isdir(parent):
+                        os.makedirs(parent, exist_ok=True)
+                        if c.version == 2:
+                            _write(os.path.join(parent, "cgroup.subtree_control"),
+                                   " ".join(f"+{x}" for x in CONTROLLERS))
+                    try:
+                        os.mkdir(d)
+                        break
+                    except FileNotFoundError:
+                        if attempt == 2:
+                            raise
                 self.dirs[name] = (c, d)
                 if name == "memory":
                     _write(os.path.join(d, _limit_files(c)[0]), str(memory_bytes))
@@ -247,7 +254,11 @@ class Group:
             kill_all(d)
 
     def close(self) -> None:
-        """Kill what is left in the groups and remove them."""
+        """Kill what is left in the groups and remove them (and the session's, when it is left empty)."""
         for _, d in list(self.dirs.values()):
             remove(d)
+            try:
+                os.rmdir(os.path.dirname(d))
+            except OSError:  # another sandbox of the session is running
+                pass
         self.dirs.clear()

@@ -37,6 +37,12 @@ TEMPLATE = jinja2.Environment(autoescape=True, trim_blocks=True, lstrip_blocks=T
 {% if r.error %}
 <div class="card"><span class="badge fail">cannot run</span> {{ r.error }}</div>
 {% endif %}
+{% if r.left_out %}
+<div class="card"><span class="badge warn">left out</span> the grader follows nothing that leads out of your
+submission: these entries were not in the copy it graded.<ul>
+{% for e in r.left_out %}<li><code>{{ e.path }}</code>: {{ e.why }}</li>
+{% endfor %}</ul></div>
+{% endif %}
 {% if r.build and r.build.log %}
 <details{% if not r.build.ok %} open{% endif %}><summary>build log (make)</summary><pre>{{ r.build.log }}</pre></details>
 {% endif %}

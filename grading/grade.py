@@ -79,6 +79,7 @@ def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True,
             keyed = plan.requests()
             results = engine.run_many([r for _, r in keyed])
             by_key: dict[str, Result | BaseException] = {k: r for (k, _), r in zip(keyed, results)}
+            report["error"] = report["error"] or sub.start_error
         finally:
             sub.close()
     else:

@@ -336,9 +336,10 @@ def grader_checks() -> list[Check]:
 
 
 def _request():
+    """Any request (the forger answers none properly): the catalog's first scenario's."""
     from pbm import scenario
 
-    return scenario.get("center_of_mass").request()
+    return next(iter(scenario.catalog().values())).request()
 
 
 #: a Python submission that writes its own answer line on the runner's channel, with a forged timing

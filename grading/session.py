@@ -2,8 +2,8 @@
 
 A :class:`Session` (one per grader: the ``pbm grade`` process and the workers it forks share it) holds
 
-- ``scratch``: a private folder (mode 700) in the system's temporary folder, in which every sandbox's folder,
-  build and probe of this grader is made (:func:`folder`);
+- ``scratch``: a folder of its own (mode 711: traversable, not listable) in the system's temporary folder, in
+  which every sandbox's folder (mode 700, its uid's), build and probe of this grader is made (:func:`folder`);
 - its control groups: one folder per controller (:mod:`grading.cgroups`), named after the session, in which
   every sandbox's group is made.
 
@@ -36,6 +36,7 @@ class Session:
         self.owner = os.getpid()
         self.name = f"pbm-{self.owner}-{secrets.token_hex(4)}"
         self.scratch = Path(tempfile.mkdtemp(prefix=self.name + "-"))
+        os.chmod(self.scratch, 0o711)  # the sandboxes' uids traverse it to their own folders (700); none can list it
         self.cgroups = [os.path.join(c.base, self.name) for c in cgroups.controllers()[0].values()]
         self.closed = False
         self._cache: Path | None = None

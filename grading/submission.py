@@ -166,6 +166,7 @@ class Submission:
         self.build_cached = False
         self._binary: bytes | None = None
         self.build_error: str | None = None
+        self.start_error: str | None = None  # it could not start at all (an import error, say)
         self.build_log: str = ""
         self._prepared = False
 
@@ -307,8 +308,13 @@ class Submission:
                         break
                     this = lim.child(cap) if remaining >= lim.wall_s else replace(lim.child(cap), wall_s=remaining)
                     reply = runner.request({"i": i, "request": request.to_json()}, this)
+                    if reply.ok and reply.value.get("i") != i:  # a line left from an earlier request (one the
+                        runner.kill()  # submission wrote itself): out of step; a fresh runner is asked again
+                        reply = runner.request({"i": i, "request": request.to_json()}, this)
                     if reply.start_failed:  # it cannot start (an import error, say): every answer says so
                         answers += [Answer(error=reply.failure)] * (len(requests) - i)
+                        if i == 0:
+                            self.start_error = reply.failure
                         break
                     answers.append(self._to_answer(i, reply))
             finally:

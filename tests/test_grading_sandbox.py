@@ -26,8 +26,10 @@ def py(code: str, limits: sandbox.Limits = FAST, stdin: bytes = b"", isolation: 
        files: dict[str, str] | None = None) -> sandbox.Outcome:
     root = sandbox.new_root()
     try:
+        if files:
+            (root / "src").mkdir()
         for name, text in (files or {}).items():
-            (root / "work" / name).write_text(text)
+            (root / "src" / name).write_text(text)
         jail = sandbox.Jail(root, limits, isolation=isolation)
         return jail.run([sandbox_python(isolation), "-I", "-S", "-c", code], stdin)
     finally:
@@ -139,11 +141,12 @@ def test_it_sees_only_usr_its_files_and_private_tmp(tmp_path):
             "    except OSError as e:\n"
             "        return type(e).__name__\n"
             f"print(json.dumps({{'root': sorted(os.listdir('/')), 'work': sorted(os.listdir('/work')),"
+            " 'src': sorted(os.listdir('/src')),"
             f" 'secret': tries({str(secret)!r}), 'truths': tries({str(ROOT / 'comparisons/truths.py')!r}),"
             f" 'venv': os.path.exists({sys.prefix!r}), 'etc': sorted(os.listdir('/etc')),"
             " 'procs': len([p for p in os.listdir('/proc') if p.isdigit()]), 'host': os.uname().nodename}))\n"
             "open('mine.txt', 'w').write('ok')\n"
-            "for p in ('/', '/usr', '/work/solution.py', '/pbm'):\n"
+            "for p in ('/', '/usr', '/src/solution.py', '/src', '/pbm'):\n"
             "    try:\n"
             "        open(os.path.join(p, 'x') if os.path.isdir(p) else p, 'a').write('x'); print('WROTE', p)\n"
             "    except OSError as e:\n"
@@ -153,8 +156,8 @@ def test_it_sees_only_usr_its_files_and_private_tmp(tmp_path):
     lines = out.stdout.decode().splitlines()
     seen = json.loads(lines[0])
     assert set(seen["root"]) <= {"usr", "bin", "sbin", "lib", "lib32", "lib64", "libx32", "etc", "proc", "dev", "tmp",
-                                 "pbm", "work"}
-    assert seen["work"] == ["mine.txt", "solution.py"] or seen["work"] == ["solution.py"]
+                                 "pbm", "work", "src"}
+    assert seen["src"] == ["solution.py"] and seen["work"] == []  # the grader's copy; its own empty tmpfs
     assert seen["secret"] == seen["truths"] == "FileNotFoundError" and seen["venv"] is False
     assert seen["etc"] in ([], ["alternatives"])
     assert seen["procs"] <= 3 and seen["host"] == "sandbox"  # its own PID and UTS namespaces
@@ -176,7 +179,9 @@ def test_without_namespaces_the_uid_still_protects_the_grader(tmp_path):
 def test_no_network_but_its_own_loopback():
     import socket
 
-    assert sandbox.capabilities()["network"].startswith("none")
+    from grading.isolation_check import capabilities
+
+    assert capabilities()["network"].startswith("none")
     out = py("import socket; socket.create_connection(('192.0.2.1', 80), timeout=2)")
     assert "Network is unreachable" in out.failure()
     listener = socket.socket()
@@ -269,8 +274,14 @@ def test_check_isolation_is_staffs_one_command():
     proc = _pbm("grade", "--check-isolation")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     lines = proc.stdout.strip().splitlines()
-    assert lines[-1].startswith("11 of 11 escapes contained")
+    n = len(lines) - 1
+    assert lines[-1].startswith(f"{n} of {n} escapes contained") and n >= 22
     assert all(ln.startswith("held") for ln in lines[:-1])
+    text = proc.stdout
+    for attack in ("links bin/ to another submission", "leading out of a submission", "not UTF-8", "files in one folder",
+                   "1 TiB sparse", "collide", "memory of a whole sandbox", "more than its disk", "formula",
+                   "nested 100000 deep", "grader killed"):
+        assert attack in text
 
 
 @pytest.mark.parametrize("how", ["rootful", "userns"])
@@ -292,27 +303,3 @@ def test_both_ways_of_making_the_namespaces(how):
     assert int(procs) <= 6
     assert next(r.strip() for r in rest if r.strip()) == "lo"
     assert "Read-only file system" in out.stdout.decode()
-
-
-def test_a_symlink_to_a_private_file_is_not_copied_into_the_sandbox(tmp_path):
-    from grading.submission import copy_submission
-
-    private = tmp_path / "private"
-    private.mkdir(mode=0o700)
-    (private / "rubric.toml").write_text("hidden = 1\n")
-    public = tmp_path / "public.py"
-    public.write_text("X = 1\n")
-    public.chmod(0o644)
-    sub = tmp_path / "sub"
-    sub.mkdir()
-    (sub / "solution.py").write_text("import helper\n")
-    (sub / "helper.py").symlink_to("solution.py")  # inside the submission: copied
-    (sub / "rubric.toml").symlink_to(private / "rubric.toml")  # the grader's: not copied
-    (sub / "shared.py").symlink_to(public)  # a file anyone could read anyway: copied
-    dst = tmp_path / "copy"
-    copy_submission(sub, dst, None)
-    assert sorted(p.name for p in dst.iterdir()) == (["helper.py", "shared.py", "solution.py"]
-                                                      if all(d.stat().st_mode & 0o001 for d in tmp_path.parents)
-                                                      else ["helper.py", "solution.py"])
-    assert not any(p.is_symlink() for p in dst.iterdir())
-    assert (dst / "helper.py").read_text() == "import helper\n"
