@@ -792,6 +792,7 @@ class TooLarge(ValueError):
 
 _STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
 _NOT_BRACKET = re.compile(rb"[^\[\]{}]+")
+_PAIR = re.compile(rb"\[\]|\{\}")
 _LONG_NUMBER = re.compile(rb"[-+0-9.eE]{%d,}" % (MAX_NUMBER_CHARS + 1))
 
 
@@ -799,7 +800,7 @@ def loads(text: bytes | str, max_depth: int = MAX_DEPTH, max_number_chars: int =
     """``json.loads`` of a child's answer, refusing (:class:`TooLarge`) one nested more than ``max_depth``
     levels or holding a number written with more than ``max_number_chars`` characters; NaN and Infinity parse
     to floats (a caller rejects them by key).  Its cost over ``json.loads``: a few passes of regular
-    expressions and ``bytes.replace``, in C."""
+    expressions, in C."""
     raw = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else bytes(text)
     bare = _STRING.sub(b'""', raw)  # strings out of the way: their brackets and digits are text
     long_number = _LONG_NUMBER if max_number_chars == MAX_NUMBER_CHARS else \
@@ -814,7 +815,7 @@ def loads(text: bytes | str, max_depth: int = MAX_DEPTH, max_number_chars: int =
     for _ in range(max_depth):  # each round removes the innermost level of a well-formed nest
         if not brackets:
             return value
-        brackets = brackets.replace(b"[]", b"").replace(b"{}", b"")
+        brackets = _PAIR.sub(b"", brackets)  # one pass: "{[]}" loses only its "[]" this round
     if brackets:
         raise TooLarge(f"it is nested more than {max_depth} levels deep")
     return value

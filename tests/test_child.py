@@ -44,6 +44,12 @@ for line in sys.stdin:
         sys.exit(0)
     elif op == "two_lines":
         print(json.dumps({"first": True}), flush=True)
+    elif op == "deep":
+        print("[" * 100000 + "]" * 100000, flush=True)
+        continue
+    elif op == "long_number":
+        print('{"x": ' + "7" * 10**6 + "}", flush=True)
+        continue
     elif op == "forked_hog":
         if os.fork() == 0:
             os.setsid()
@@ -266,3 +272,36 @@ def test_no_limit_means_a_very_long_one():
     assert out.ok and out.stdout == b"late\n"
     with child.JsonLineChild([PY, "-I", "-S", "-c", SERVER], forever, hello=True) as c:
         assert c.request({"op": "x"}).ok
+
+
+def test_an_answer_beyond_reason_is_refused_with_a_reason_and_the_child_goes_on():
+    """A line nested 100 000 deep or holding a million-digit number costs that request, with why; the child
+    (it kept to the line protocol) answers the next one."""
+    roomy = child.Limits(wall_s=10, cpu_s=5, stdout_bytes=4 << 20)
+    with child.JsonLineChild([PY, "-I", "-S", "-c", SERVER], roomy, hello=True) as c:
+        deep = c.request({"op": "deep"})
+        assert deep.failure == "its answer was refused: it is nested more than 32 levels deep"
+        long = c.request({"op": "long_number"})
+        assert long.failure == "its answer was refused: it holds a number written with more than 100 characters"
+        assert c.request({"op": "x"}).ok and c.starts == 1
+
+
+def test_a_limit_the_launcher_enforced_is_the_reason_given():
+    """``Launch.explain`` (a sandbox's control group, say) names the limit that stopped the run."""
+    def launch(argv):
+        return child.Launch(argv=argv, explain=lambda: "ran out of memory: the sandbox's limit (killed)")
+
+    killed = child.run([PY, "-c", "import os, signal; os.kill(os.getpid(), signal.SIGKILL)"], b"", FAST, launch=launch)
+    assert killed.failure() == "ran out of memory: the sandbox's limit (killed)"
+    failed = child.run([PY, "-c", "raise SystemExit(3)"], b"", FAST, launch=launch)
+    assert failed.failure() == "exited with status 3; ran out of memory: the sandbox's limit (killed)"
+    fine = child.run([PY, "-c", "pass"], b"", FAST, launch=launch)
+    assert fine.ok  # a limit that did not stop it is not a failure
+
+
+def test_a_launch_hook_that_cannot_prepare_the_start_is_a_failed_start():
+    def launch(argv):
+        raise OSError(28, "No space left on device")
+
+    out = child.run([PY, "-c", "pass"], b"", FAST, launch=launch)
+    assert out.failure().startswith("could not start") and out.failure().endswith("No space left on device")

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from grading import sandbox
+from grading import cgroups, sandbox
 from grading.submission import sandbox_python
 
 pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="the sandbox is Linux-only")
@@ -303,3 +303,86 @@ def test_both_ways_of_making_the_namespaces(how):
     assert int(procs) <= 6
     assert next(r.strip() for r in rest if r.strip()) == "lo"
     assert "Read-only file system" in out.stdout.decode()
+
+
+# -- the layout of any submission, and limits of the whole sandbox ----------------------------------------
+
+@needs_namespaces
+def test_options_of_any_size_reach_bubblewrap(tmp_path):
+    """bwrap's options come from a memory file it reads whole: a layout or an environment of any size starts
+    (written to a pipe before bwrap ran, 64 KiB of them hung the grader for ever)."""
+    root = sandbox.new_root()
+    try:
+        (root / "src").mkdir()
+        for i in range(3000):
+            (root / "src" / f"f{i:04d}.py").write_text("")
+        jail = sandbox.Jail(root, FAST, env={f"BIG{i}": "x" * 60_000 for i in range(5)})  # 300 kB of options
+        out = jail.run(["/bin/sh", "-c", 'ls /src | wc -l; printf %s "$BIG0$BIG4" | wc -c'])
+    finally:
+        sandbox.remove_tree(root)
+    assert out.ok, out.failure()
+    assert out.stdout.split() == [b"3000", b"120000"]
+
+
+needs_cgroups = pytest.mark.skipif(not (cgroups.in_force("memory") and cgroups.in_force("pids")),
+                                   reason=f"no control groups here: {cgroups.status()}")
+
+
+@needs_namespaces
+@needs_cgroups
+def test_the_memory_of_a_whole_sandbox_is_limited_not_only_each_process():
+    code = ("import os, time\nkids = []\nfor i in range(8):\n    r, w = os.pipe()\n    if os.fork() == 0:\n"
+            "        os.close(r)\n        x = bytearray(48 << 20)\n        os.write(w, b'1')\n        time.sleep(5)\n"
+            "        os._exit(0)\n    os.close(w)\n    os.set_blocking(r, False)\n    kids.append(r)\ntime.sleep(1.5)\n"
+            "n = 0\nfor r in kids:\n    try:\n        n += len(os.read(r, 1))\n    except BlockingIOError:\n        pass\n"
+            "print(n)\n")
+    out = py(code, sandbox.Limits(wall_s=10, cpu_s=10, memory_mb=128, processes=16))
+    held = int(out.stdout.decode().split()[-1])
+    assert held * 48 <= 128  # each process may hold 128 MiB (RLIMIT_AS); together they may not
+    limited = py(code, sandbox.Limits(wall_s=10, cpu_s=10, memory_mb=512, processes=16))
+    assert int(limited.stdout.decode().split()[-1]) == 8  # the same program, room for all: the limit is what bit
+
+
+@needs_namespaces
+@needs_cgroups
+def test_a_sandbox_killed_for_memory_says_so():
+    code = "import os\nfor i in range(4):\n    os.fork()\nx = bytearray(60 << 20)\nimport time; time.sleep(3)"
+    out = py(code, sandbox.Limits(wall_s=10, cpu_s=10, memory_mb=128, processes=32))
+    assert "its processes together reached the sandbox's limit of 128 MiB" in (out.failure() or ""), out.failure()
+
+
+@needs_namespaces
+def test_a_build_writes_to_its_own_tmpfs_never_the_hosts_disk():
+    root = sandbox.new_root()
+    try:
+        jail = sandbox.Jail(root, sandbox.Limits(wall_s=20, cpu_s=20, memory_mb=256, disk_mb=16, file_bytes=64 << 20),
+                            cwd="/build")
+        out = jail.run(["/bin/sh", "-c", "dd if=/dev/zero of=/build/fill bs=1M count=32 2>&1; ls /build"])
+        on_host = sum(f.stat().st_size for f in root.rglob("*") if f.is_file())
+    finally:
+        sandbox.remove_tree(root)
+    assert b"No space left on device" in out.stdout and on_host == 0
+
+
+HYBRID = """\
+32 23 0:29 / /sys/fs/cgroup rw,relatime - tmpfs tmpfs rw,mode=755
+36 32 0:33 / /sys/fs/cgroup/memory rw,relatime - cgroup cgroup rw,memory
+40 32 0:37 / /sys/fs/cgroup/pids rw,relatime - cgroup cgroup rw,pids
+42 32 0:39 / /sys/fs/cgroup/unified rw,relatime - cgroup2 cgroup2 rw
+"""
+UNIFIED = "30 23 0:26 / /sys/fs/cgroup rw,nosuid - cgroup2 cgroup2 rw,nsdelegate\n"
+
+
+@pytest.mark.parametrize("mounts, own, v2, found, why", [
+    (HYBRID, "4:memory:/system.slice/grader.service\n8:pids:/\n0::/\n", "hugetlb",
+     {"memory": (1, "/sys/fs/cgroup/memory", "/system.slice/grader.service"), "pids": (1, "/sys/fs/cgroup/pids", "/")}, {}),
+    (UNIFIED, "0::/user.slice/session-1.scope\n", "cpu memory pids",
+     {"memory": (2, "/sys/fs/cgroup", "/user.slice/session-1.scope"),
+      "pids": (2, "/sys/fs/cgroup", "/user.slice/session-1.scope")}, {}),
+    (UNIFIED, "0::/\n", "cpu io", {}, {"memory": "holds only cpu, io", "pids": "holds only cpu, io"}),
+    ("", "", "", {}, {"memory": "no memory controller is mounted", "pids": "no pids controller is mounted"}),
+])
+def test_the_controllers_are_found_where_the_kernel_mounts_them(mounts, own, v2, found, why):
+    got, reasons = cgroups.locate(cgroups.parse_mounts(mounts), cgroups.parse_own(own), set(v2.split()))
+    assert got == found
+    assert set(reasons) == set(why) and all(why[k] in reasons[k] for k in why)
