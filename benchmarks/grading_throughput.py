@@ -59,16 +59,17 @@ def _runner(root: Path, mode: str, sandboxed: bool):
 
     (root / "pbm" / "runner.py").write_bytes(_runner_source())
     lim = sandbox.Limits(wall_s=10, cpu_s=10)
+    place = (lambda p: p) if sandboxed else (lambda p: str(root / p.lstrip("/")))
     config = {"memory_mb": lim.memory_mb, "processes": lim.processes, "file_mb": 16, "stdout_bytes": lim.output_bytes,
               "reap": sandboxed}
-    if mode == "python":
-        (root / "work" / "solution.py").write_text("def run(request):\n    return {'values': {'x': 1.0}}\n")
-        target = "/work/solution.py"
+    if mode == "python":  # as the grader stages one: its copy in src, copied into the working folder at start
+        (root / "src").mkdir()
+        (root / "src" / "solution.py").write_text("def run(request):\n    return {'values': {'x': 1.0}}\n")
+        target, config["src"] = "solution.py", place("/src")
     else:
         (root / "pbm" / "solution").write_text("#!/bin/sh\ncat > /dev/null\necho '{\"values\": {\"x\": 1.0}}'\n")
         os.chmod(root / "pbm" / "solution", 0o555)
         target = "/pbm/solution"
-    place = (lambda p: p) if sandboxed else (lambda p: str(root / p.lstrip("/")))
     argv = [sandbox_python("namespaces"), "-I", "-S", place("/pbm/runner.py"), mode, place(target), json.dumps(config)]
     if sandboxed:
         jail = sandbox.Jail(root, lim)
@@ -100,21 +101,23 @@ def _start_and_requests(mode: str, sandboxed: bool, n: int) -> tuple[float, floa
 
 
 def _build(sandboxed: bool) -> float:
-    """Seconds for one ``make`` of the C++ example, in the sandbox (as the grader builds) or bare."""
+    """Seconds for one ``make`` of the C++ example: as the grader builds (the walk, the copy, the sandbox, the
+    program back through the runner) or bare (make in a copy)."""
     from grading import sandbox
+    from grading.submission import Submission
 
+    example = ROOT / "examples" / "cpp" / "solution"
+    if sandboxed:
+        sub = Submission(example)
+        t0 = time.perf_counter()
+        assert sub.prepare() is None, sub.build_error
+        return time.perf_counter() - t0
     root = sandbox.new_root("pbm-bench-build-")
     try:
         src = root / "build" / "src"
-        shutil.copytree(ROOT / "examples" / "cpp" / "solution", src, ignore=shutil.ignore_patterns("bin", "*.o"))
+        shutil.copytree(example, src, ignore=shutil.ignore_patterns("bin", "*.o"))
         t0 = time.perf_counter()
-        if sandboxed:
-            lim = sandbox.Limits(wall_s=120, cpu_s=120, memory_mb=2048, processes=64, output_bytes=1 << 20,
-                                 file_bytes=256 << 20)
-            out = sandbox.Jail(root, lim, rw=("build",), cwd="/build/src", env={"MAKEFLAGS": ""}).run(["make"])
-            ok = out.ok
-        else:
-            ok = subprocess.run(["make", "-s"], cwd=src, capture_output=True, check=False).returncode == 0
+        ok = subprocess.run(["make", "-s"], cwd=src, capture_output=True, check=False).returncode == 0
         assert ok and (src / "bin" / "solution").is_file()
         return time.perf_counter() - t0
     finally:
