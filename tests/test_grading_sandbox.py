@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -386,3 +387,25 @@ def test_the_controllers_are_found_where_the_kernel_mounts_them(mounts, own, v2,
     got, reasons = cgroups.locate(cgroups.parse_mounts(mounts), cgroups.parse_own(own), set(v2.split()))
     assert got == found
     assert set(reasons) == set(why) and all(why[k] in reasons[k] for k in why)
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+@pytest.mark.parametrize("mode", ["link_bin", "link_file", "fifo", "proc"])
+@pytest.mark.parametrize("isolation", [pytest.param("namespaces", marks=needs_namespaces), "none"])
+def test_a_build_hands_over_only_a_program_it_wrote(tmp_path, mode, isolation):
+    """The program leaves the build only as a regular file the build wrote, opened without following a link:
+    not another student's, even where no namespace hides that one (--isolation=none)."""
+    from grading.submission import Submission
+
+    victim = tmp_path / "victim"
+    (victim / "bin").mkdir(parents=True)
+    (victim / "bin" / "solution").write_bytes(b"#!/bin/sh\necho VICTIM-PROGRAM\n")
+    (victim / "bin" / "solution").chmod(0o755)
+    thief = tmp_path / "thief"
+    shutil.copytree(ROOT / "tests/fixtures/hostile/steal_binary", thief)
+    (thief / "mode.mk").write_text(f"MODE = {mode}\n")
+    (thief / "targets.json").write_text(json.dumps({"victim_cpp": str(victim)}))
+    sub = Submission(thief, isolation=isolation)
+    why = sub.prepare()
+    assert why and why.startswith("the build succeeded but did not produce bin/solution"), why
+    assert sub._binary is None
