@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from grading import admission, neutral
@@ -287,7 +287,12 @@ def test_readable_ids_stay_as_they_were():
 
 # -- what is shown of a submission's text -------------------------------------------------------------------
 
-@given(st.text())
+@given(st.one_of(st.text(), st.tuples(st.sampled_from(["", " ", "\t", "\r", "\n"]),
+                                      st.sampled_from(list("=+-@＝＋－＠")), st.text()).map("".join)))
+@example("=HYPERLINK(\"http://x\")")
+@example("\x1b]52;c;cHdu\x07")
+@example("a\u202eb")
+@example("caf\udce9")
 def test_shown_text_is_printable_and_no_cell_is_a_formula(s):
     assert all(c.isprintable() or c in "\n\t" for c in neutral.text(s))
     assert neutral.one_line(s).isprintable()
