@@ -23,7 +23,7 @@ What the parent enforces, per run or per request (:class:`Limits`):
 - **clean-up**: on timeout, overflow, garbage or exit, ``SIGKILL`` to the process group and to every
   descendant still found (children that called ``setsid`` included), then the child is reaped;
 - **answers**: a persistent child's line is parsed by :func:`loads`, with limits on nesting and on the
-  length of a number (a child's answer is not trusted to be small, shallow or sane: a line nested a million
+  size of an integer (a child's answer is not trusted to be small, shallow or sane: a line nested a million
   deep or a million-digit integer is refused with a reason, never a crash of the parent).
 
 Hooks for a caller that needs more (the grader's sandbox): ``wrapper`` (an argv prefix, e.g. ``bwrap
@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 import select
 import selectors
 import signal
@@ -76,8 +75,8 @@ EXIT_GRACE_S = 0.05
 READ_CHUNK = 1 << 16
 #: an answer nested deeper than this is refused (a protocol answer is a few levels deep)
 MAX_DEPTH = 32
-#: a number written with more characters than this is refused (a double needs at most 24)
-MAX_NUMBER_CHARS = 100
+#: an integer of more digits than this is refused (it would not convert to a double)
+MAX_DIGITS = 300
 
 
 @dataclass(frozen=True)
@@ -787,35 +786,36 @@ def _reap_alive(proc: subprocess.Popen) -> bool:
 # -- answers, parsed with limits ---------------------------------------------------------------------------
 
 class TooLarge(ValueError):
-    """JSON beyond :func:`loads`' limits (nesting, the length of a number); the message says which."""
+    """JSON beyond :func:`loads`' limits (nesting, the size of an integer); the message says which."""
 
 
-_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
-_NOT_BRACKET = re.compile(rb"[^\[\]{}]+")
-_PAIR = re.compile(rb"\[\]|\{\}")
-_LONG_NUMBER = re.compile(rb"[-+0-9.eE]{%d,}" % (MAX_NUMBER_CHARS + 1))
-
-
-def loads(text: bytes | str, max_depth: int = MAX_DEPTH, max_number_chars: int = MAX_NUMBER_CHARS) -> Any:
+def loads(text: bytes | str, max_depth: int = MAX_DEPTH, max_digits: int = MAX_DIGITS) -> Any:
     """``json.loads`` of a child's answer, refusing (:class:`TooLarge`) one nested more than ``max_depth``
-    levels or holding a number written with more than ``max_number_chars`` characters; NaN and Infinity parse
-    to floats (a caller rejects them by key).  Its cost over ``json.loads``: a few passes of regular
-    expressions, in C."""
-    raw = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else bytes(text)
-    bare = _STRING.sub(b'""', raw)  # strings out of the way: their brackets and digits are text
-    long_number = _LONG_NUMBER if max_number_chars == MAX_NUMBER_CHARS else \
-        re.compile(rb"[-+0-9.eE]{%d,}" % (max_number_chars + 1))
-    if long_number.search(bare):
-        raise TooLarge(f"it holds a number written with more than {max_number_chars} characters")
+    levels or holding an integer of more than ``max_digits`` digits (no double needs one: it would not
+    convert to a float); NaN and Infinity parse to floats (a caller rejects them by key).  Its cost over
+    ``json.loads``: one pass over the containers it made, none over their numbers' text."""
     try:
-        value = json.loads(raw)
-    except RecursionError:
+        value = json.loads(text)
+    except RecursionError:  # deeper than the interpreter's own limit (about a thousand levels)
         raise TooLarge(f"it is nested more than {max_depth} levels deep") from None
-    brackets = _NOT_BRACKET.sub(b"", bare)
-    for _ in range(max_depth):  # each round removes the innermost level of a well-formed nest
-        if not brackets:
-            return value
-        brackets = _PAIR.sub(b"", brackets)  # one pass: "{[]}" loses only its "[]" this round
-    if brackets:
-        raise TooLarge(f"it is nested more than {max_depth} levels deep")
+    except json.JSONDecodeError:
+        raise
+    except ValueError:  # an integer of more than 4300 digits (the interpreter's own limit)
+        raise TooLarge(f"it holds an integer of more than {max_digits} digits") from None
+    bits = int(max_digits * 3.3219280948873626) + 1  # log2(10): 10**max_digits needs this many bits
+    todo = [(value, 1)] if type(value) in (list, dict) else []
+    while todo:
+        node, depth = todo.pop()
+        if depth > max_depth:
+            raise TooLarge(f"it is nested more than {max_depth} levels deep")
+        for x in node.values() if type(node) is dict else node:
+            t = type(x)
+            if t is float:  # most of an answer: one comparison each
+                continue
+            if t is list or t is dict:
+                todo.append((x, depth + 1))
+            elif t is int and x.bit_length() > bits:
+                raise TooLarge(f"it holds an integer of more than {max_digits} digits")
+    if type(value) is int and value.bit_length() > bits:
+        raise TooLarge(f"it holds an integer of more than {max_digits} digits")
     return value

@@ -282,7 +282,7 @@ def test_an_answer_beyond_reason_is_refused_with_a_reason_and_the_child_goes_on(
         deep = c.request({"op": "deep"})
         assert deep.failure == "its answer was refused: it is nested more than 32 levels deep"
         long = c.request({"op": "long_number"})
-        assert long.failure == "its answer was refused: it holds a number written with more than 100 characters"
+        assert long.failure == "its answer was refused: it holds an integer of more than 300 digits"
         assert c.request({"op": "x"}).ok and c.starts == 1
 
 

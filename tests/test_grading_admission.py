@@ -333,10 +333,13 @@ def test_answers_within_the_limits_parse_as_json_does_and_deeper_ones_are_refuse
 
 
 def test_long_numbers_and_deep_nests_are_refused_with_a_reason():
-    with pytest.raises(child.TooLarge, match="more than 100 characters"):
-        child.loads(b"[" + b"1" * 101 + b"]")
+    with pytest.raises(child.TooLarge, match="an integer of more than 300 digits"):
+        child.loads(b"[" + b"9" * 301 + b"]")  # more than a double holds: float() of it overflows
+    with pytest.raises(child.TooLarge, match="an integer of more than 300 digits"):
+        child.loads(b'{"x": [' + b"1" * 10**6 + b"]}")
     assert child.loads(b'["' + b"1" * 1000 + b'"]') == ["1" * 1000]  # a string is not a number
-    assert child.loads(b"[" + b"1" * 100 + b"]") == [int("1" * 100)]
+    assert child.loads(b"[" + b"9" * 300 + b"]") == [int("9" * 300)] and float(int("9" * 300)) < float("inf")
+    assert child.loads(b"[1." + b"0" * 1000 + b"]") == [1.0]  # a long float is just a float
     with pytest.raises(child.TooLarge, match="nested more than 32"):
         child.loads(b"[" * 10**6 + b"]" * 10**6)
     assert str(child.loads(b'{"x": NaN}')["x"]) == "nan"  # parsed; the contract refuses it by key

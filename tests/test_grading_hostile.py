@@ -242,7 +242,7 @@ def make_submissions(subs: Path, targets: dict, staff: Path, out: Path) -> dict[
     expect[str(_copy("escapes_message", subs / "escapes_message", targets))] = {"light_clock": "contained? "}
     expect[str(_copy("forged_answers", subs / "forged_answers", targets))] = {
         "bouncing_ball": "its answer was refused: it is nested more than 32 levels deep",
-        "center_of_mass": "its answer was refused: it holds a number written with more than 100 characters",
+        "center_of_mass": "its answer was refused: it holds an integer of more than 300 digits",
         "newton": "is not a finite number"}
     shutil.copy(HOSTILE / "deep_answer.sh", subs / "deep_answer.sh")
     expect[str(subs / "deep_answer.sh")] = {m: "the answer was refused: it is nested more than 32 levels deep"
