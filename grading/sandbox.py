@@ -358,13 +358,6 @@ class Jail:
         uid = lease.uid if lease is not None else None
         _give(self.root, uid)
         lim = self.limits
-        try:
-            group = cgroups.Group(session.current().name, lim.sandbox_memory_bytes, lim.processes + cgroups.OWN_TASKS) \
-                if cgroups.controllers()[0] else None
-        except OSError:
-            if lease is not None:
-                lease.release()
-            raise
         env = {"PATH": SANDBOX_PATH, "HOME": self.path(self.cwd), "TMPDIR": "/tmp" if self.isolation == "namespaces"
                else self.path(self.cwd), "LANG": "C.UTF-8", "LC_ALL": "C.UTF-8", "OPENBLAS_NUM_THREADS": "1",
                "OMP_NUM_THREADS": "1", **self.env}
@@ -393,6 +386,15 @@ class Jail:
             cwd, translate = "/", _bwrap_status
 
         umask = 0o077 if self.isolation == "none" else 0o022  # bwrap's own mount points must stay traversable
+        try:
+            group = cgroups.Group(session.current().name, lim.sandbox_memory_bytes, lim.processes + cgroups.OWN_TASKS) \
+                if cgroups.controllers()[0] else None
+        except OSError:
+            for fd in fds:
+                os.close(fd)
+            if lease is not None:
+                lease.release()
+            raise
 
         def preexec() -> None:  # pragma: no cover - runs between fork and exec
             if group is not None:

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import select
 import selectors
 import signal
@@ -789,33 +790,47 @@ class TooLarge(ValueError):
     """JSON beyond :func:`loads`' limits (nesting, the size of an integer); the message says which."""
 
 
+_NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
+_PAIR = re.compile(rb"\[\]|\{\}")
+
+
 def loads(text: bytes | str, max_depth: int = MAX_DEPTH, max_digits: int = MAX_DIGITS) -> Any:
     """``json.loads`` of a child's answer, refusing (:class:`TooLarge`) one nested more than ``max_depth``
-    levels or holding an integer of more than ``max_digits`` digits (no double needs one: it would not
-    convert to a float); NaN and Infinity parse to floats (a caller rejects them by key).  Its cost over
-    ``json.loads``: one pass over the containers it made, none over their numbers' text."""
+    levels or holding an integer of more than ``max_digits`` digits (no double holds one: it would not
+    convert to a float); NaN and Infinity parse to floats (a caller rejects them by key).
+
+    Its cost over ``json.loads`` is in C: the integers' tokens are checked as they are parsed (floats, most
+    of an answer, are not looked at), and the nesting is bounded from the brackets alone (every byte but
+    ``[]{}`` deleted, then one level of pairs removed per round) — an upper bound, as brackets inside
+    strings only add to it; only an answer that bound refuses is walked, to be sure."""
+    raw = text.encode("utf-8", "surrogatepass") if isinstance(text, str) else bytes(text)
+
+    def integer(token: str) -> int:
+        if len(token) - token.startswith("-") > max_digits:
+            raise TooLarge(f"it holds an integer of more than {max_digits} digits")
+        return int(token)
+
     try:
-        value = json.loads(text)
+        value = json.loads(raw, parse_int=integer)
     except RecursionError:  # deeper than the interpreter's own limit (about a thousand levels)
         raise TooLarge(f"it is nested more than {max_depth} levels deep") from None
-    except json.JSONDecodeError:
-        raise
-    except ValueError:  # an integer of more than 4300 digits (the interpreter's own limit)
-        raise TooLarge(f"it holds an integer of more than {max_digits} digits") from None
-    bits = int(max_digits * 3.3219280948873626) + 1  # log2(10): 10**max_digits needs this many bits
-    todo = [(value, 1)] if type(value) in (list, dict) else []
+    brackets = raw.translate(None, _NOT_BRACKETS)
+    for _ in range(max_depth):
+        if not brackets:
+            return value
+        brackets = _PAIR.sub(b"", brackets)  # one pass: "{[]}" loses only its "[]" this round
+    if brackets and _depth(value, max_depth) > max_depth:
+        raise TooLarge(f"it is nested more than {max_depth} levels deep")
+    return value
+
+
+def _depth(value: Any, limit: int) -> int:
+    """How deep ``value`` nests (at most ``limit + 1``: the walk stops there), containers only."""
+    todo, deepest = [(value, 1)] if type(value) in (list, dict) else [], 0
     while todo:
         node, depth = todo.pop()
-        if depth > max_depth:
-            raise TooLarge(f"it is nested more than {max_depth} levels deep")
-        for x in node.values() if type(node) is dict else node:
-            t = type(x)
-            if t is float:  # most of an answer: one comparison each
-                continue
-            if t is list or t is dict:
-                todo.append((x, depth + 1))
-            elif t is int and x.bit_length() > bits:
-                raise TooLarge(f"it holds an integer of more than {max_digits} digits")
-    if type(value) is int and value.bit_length() > bits:
-        raise TooLarge(f"it holds an integer of more than {max_digits} digits")
-    return value
+        deepest = max(deepest, depth)
+        if deepest > limit:
+            break
+        todo += [(x, depth + 1) for x in (node.values() if type(node) is dict else node) if type(x) in (list, dict)]
+    return deepest
