@@ -65,12 +65,12 @@ def _runner(root: Path, mode: str, sandboxed: bool):
     if mode == "python":  # as the grader stages one: its copy in src, copied into the working folder at start
         (root / "src").mkdir()
         (root / "src" / "solution.py").write_text("def run(request):\n    return {'values': {'x': 1.0}}\n")
-        target, config["src"] = "solution.py", place("/src")
+        target, config["src"] = "solution.py", place("/src")  # in its working folder
     else:
         (root / "pbm" / "solution").write_text("#!/bin/sh\ncat > /dev/null\necho '{\"values\": {\"x\": 1.0}}'\n")
         os.chmod(root / "pbm" / "solution", 0o555)
-        target = "/pbm/solution"
-    argv = [sandbox_python("namespaces"), "-I", "-S", place("/pbm/runner.py"), mode, place(target), json.dumps(config)]
+        target = place("/pbm/solution")
+    argv = [sandbox_python("namespaces"), "-I", "-S", place("/pbm/runner.py"), mode, target, json.dumps(config)]
     if sandboxed:
         jail = sandbox.Jail(root, lim)
         return child.JsonLineChild(argv, lim.child(), hello=_hello, launch=jail.launch)

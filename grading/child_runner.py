@@ -3,19 +3,20 @@
 The grader copies this file into the sandbox as ``/pbm/runner.py`` and starts it once per submission (again
 after any failure that killed it)::
 
-    python3 -I -S runner.py python solution.py CONFIG   # a Python submission: run(request) per request
-    python3 -I -S runner.py exec /pbm/solution CONFIG   # any executable: one process per request
-    python3 -I -S runner.py build /build CONFIG         # a C++ submission's make, once
+    python3 -I -S runner.py python solution.py CONFIG     # a Python submission: run(request) per request
+    python3 -I -S runner.py exec /pbm/solution CONFIG     # any executable: one process per request
+    python3 -I -S runner.py build /build /src CAP REAP    # a C++ submission's make, once
 
 ``CONFIG`` is a JSON object: ``memory_mb``, ``processes``, ``file_mb`` (for messages), ``stdout_bytes`` (the
 executable's output cap), ``reap`` (true inside a PID namespace of its own: after each request every
 other process in it is killed, so nothing a request started outlives it), ``src`` (the grader's read-only
-copy of the submission: a Python submission's is copied into the working folder before it is imported) and,
-for a build, ``binary_bytes`` (the largest program it may hand back).
+copy of the submission: a Python submission's is copied into its working folder, empty at every start,
+before it is imported).
 
-A build copies ``src`` into ``/build/src`` (a tmpfs of its own), runs ``make`` there (its output on
-stderr), kills whatever the build left running, and opens ``bin/solution`` without following a link at any
-step (``/build`` → ``src`` → ``bin`` → ``solution``, each ``O_NOFOLLOW``), checks that it is an executable
+A build (its arguments: the build folder, the sources, ``CAP`` the largest program it may hand back in
+bytes, ``REAP`` 1 inside a PID namespace) copies ``/src`` into ``/build/src`` (a tmpfs of its own), runs
+``make`` there (its output on stderr), kills whatever the build left running, and opens ``bin/solution``
+without following a link at any step (``/build`` → ``src`` → ``bin`` → ``solution``, each ``O_NOFOLLOW``), checks that it is an executable
 regular file on the build's own tmpfs, and writes one JSON line ``{"make": rc, "size": n}`` followed by its
 ``n`` bytes on stdout (``{"make": rc, "why": "..."}`` when there is none).  Whatever it writes there, it is
 something the submission's own sandbox could make: none of the grader's or another student's files is
@@ -23,21 +24,20 @@ in it.
 
 The protocol is one JSON line each way, on the runner's own stdin and stdout (:class:`pbm.child.JsonLineChild`
 on the grader's side).  First the runner says ``{"ready": true}`` — or ``{"fatal": "..."}`` when the module
-cannot be imported — then it answers each ``{"i": k, "request": {...}}`` with ``{"i": k, "wall_s": s,
-"response": {...}}`` or ``{"i": k, "error": "..."}``; for an executable, ``{"i": k, "wall_s": s,
-"returncode": rc, "stdout": BASE64}`` (``"overflow": "stdout"`` when it printed more than its cap).  What
+cannot be imported — then it answers each ``{"i": k, "request": {...}}`` with ``{"i": k, "response": {...}}``
+or ``{"i": k, "error": "..."}``; for an executable, ``{"i": k, "returncode": rc, "stdout": BASE64}``
+(``"overflow": "stdout"`` when it printed more than its cap).  The grader times each request itself (a
+submission can write on this channel: nothing in it is trusted).  What
 the submission prints goes to stderr, never onto the protocol channel, and it reads ``/dev/null`` as its
 stdin.  Limits are not enforced here: the grader enforces wall clock, CPU and output from outside.
 """
 
-import errno
-import json
 import os
-import stat
 import signal
+import stat
 import sys
-import time
-import traceback
+
+# errno, json, time, traceback: imported by main() for requests; a build needs none of them (it starts faster)
 
 
 def _where(tb, module_file):
@@ -138,7 +138,7 @@ def copy_tree(src, dst):
 def serve_python(module_path, config, chan):
     if config.get("src"):
         try:
-            copy_tree(config["src"], os.getcwd())
+            copy_tree(config["src"], os.getcwd())  # the sandbox gives every start an empty working folder
         except OSError as exc:
             chan.send({"fatal": f"the sandbox could not copy the submission's files into /work: {exc.strerror}"})
             return
@@ -166,7 +166,6 @@ def serve_python(module_path, config, chan):
     chan.send({"ready": True})
     for msg in chan.requests():
         i = msg["i"]
-        t0 = time.perf_counter()
         try:
             response = run(msg["request"])
             if os.getpid() != chan.pid:
@@ -176,7 +175,7 @@ def serve_python(module_path, config, chan):
             except (TypeError, ValueError) as exc:
                 chan.send({"i": i, "error": f"run() returned something that is not JSON data: {exc}"})
                 continue
-            chan.send_text(f'{{"i": {i}, "wall_s": {time.perf_counter() - t0:.6f}, "response": {text}}}')
+            chan.send_text(f'{{"i": {i}, "response": {text}}}')
         except NotImplementedError as exc:
             chan.send({"i": i, "response": {"error": f"not implemented{': ' + str(exc) if str(exc) else ''}"}})
         except BaseException as exc:  # noqa: BLE001 - the submission's failure is the answer
@@ -267,14 +266,12 @@ def serve_exec(exe, config, chan):
     for msg in chan.requests():
         i = msg["i"]
         _empty(cwd)  # every request starts in an empty folder
-        t0 = time.perf_counter()
         try:
             rc, out, overflow = run_once(exe, json.dumps(msg["request"]).encode(), cap, config)
         except OSError as exc:
             chan.send({"i": i, "error": f"could not start the program: {exc.strerror or exc}"})
             continue
-        reply = {"i": i, "wall_s": round(time.perf_counter() - t0, 6), "returncode": rc,
-                 "stdout": base64.b64encode(out).decode("ascii")}
+        reply = {"i": i, "returncode": rc, "stdout": base64.b64encode(out).decode("ascii")}
         if overflow:
             reply["overflow"] = "stdout"
         chan.send(reply)
@@ -320,9 +317,15 @@ def _built(build, cap):
         os.close(f)
 
 
-def serve_build(build, config):
-    import subprocess
+def _head(rc, size=None, why=None):
+    """The build's first line (JSON, written by hand: the json module is not loaded for a build)."""
+    if size is not None:
+        return f'{{"make": {rc}, "size": {size}}}'.encode()
+    text = "".join(c if c.isprintable() and c not in '"\\' else " " for c in why)
+    return f'{{"make": {"null" if rc is None else rc}, "why": "{text}"}}'.encode()
 
+
+def serve_build(build, src_copy, cap, reap):
     out = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)  # make's output is the build log, on stderr
     null = os.open(os.devnull, os.O_RDONLY)
@@ -331,31 +334,36 @@ def serve_build(build, config):
     src = os.path.join(build, "src")
     try:
         os.mkdir(src, 0o755)
-        copy_tree(config["src"], src)
+        copy_tree(src_copy, src)
     except OSError as exc:
-        out.write(json.dumps({"make": None, "why": f"could not copy the sources into /build: {exc.strerror}"}).encode())
+        out.write(_head(None, why=f"could not copy the sources into /build: {exc.strerror}"))
         out.flush()
         return
-    try:
-        rc = subprocess.call(["make"], cwd=src, stdin=0, stdout=2, stderr=2)
-    except OSError as exc:
-        rc, why = None, f"could not start make: {exc.strerror or exc}"
-    reap_others(config)  # nothing the build started may touch what is read next
-    data = None
-    if rc == 0:
-        data, why = _built(build, int(config["binary_bytes"]))
-    elif rc is not None:
-        why = "make failed"
-    head = {"make": rc, "size": len(data)} if data is not None else {"make": rc, "why": why}
-    out.write(json.dumps(head).encode() + b"\n" + (data or b""))
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        try:
+            os.chdir(src)
+            os.execvp("make", ["make"])
+        finally:
+            os._exit(127)
+    rc = os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+    reap_others({"reap": reap})  # nothing the build started may touch what is read next
+    data, why = (None, "could not start make" if rc == 127 else "make failed") if rc else _built(build, cap)
+    out.write(_head(rc, size=len(data)) + b"\n" + data if data is not None else _head(rc, why=why))
     out.flush()
 
 
 def main():
-    mode, target, config = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
-    if mode == "build":
-        serve_build(target, config)
+    if sys.argv[1] == "build":
+        serve_build(sys.argv[2], sys.argv[3], int(sys.argv[4]), sys.argv[5] == "1")
         return
+    global errno, json, time, traceback
+    import errno
+    import json
+    import time
+    import traceback
+
+    mode, target, config = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
     chan = Channel()
     if mode == "python":
         serve_python(target, config, chan)

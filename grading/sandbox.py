@@ -356,6 +356,8 @@ class Jail:
         """A fresh uid (root), the bwrap command line and the rlimits for one start (a pbm.child hook)."""
         lease = sandbox_uid()
         uid = lease.uid if lease is not None else None
+        if self.isolation == "none":  # a fresh working folder at every start, as a tmpfs is with namespaces
+            _empty(self.root / "work")
         _give(self.root, uid)
         lim = self.limits
         env = {"PATH": SANDBOX_PATH, "HOME": self.path(self.cwd), "TMPDIR": "/tmp" if self.isolation == "namespaces"
@@ -492,6 +494,15 @@ def _limit(lim: Limits, cpu_backstop_s: float, extra_nproc: int) -> None:  # pra
     if hard != resource.RLIM_INFINITY:
         nproc = min(nproc, hard)
     resource.setrlimit(resource.RLIMIT_NPROC, (nproc, nproc))
+
+
+def _empty(folder: Path) -> None:
+    """Remove what is in ``folder`` (links are removed, never followed: shutil.rmtree's descriptor-based walk)."""
+    for entry in os.scandir(folder):
+        if entry.is_dir(follow_symlinks=False):
+            shutil.rmtree(entry.path, ignore_errors=True)
+        else:
+            os.unlink(entry.path)
 
 
 def _memfd(data: bytes) -> int:

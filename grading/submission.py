@@ -233,10 +233,9 @@ class Submission:
             lim = self.limits.build
             jail = sandbox.Jail(root, lim, isolation=self.isolation, cwd="/build", env={"MAKEFLAGS": ""},
                                 private=self.private)
-            config = {"src": jail.path("/src"), "reap": self.isolation == "namespaces", "binary_bytes": BINARY_BYTES,
-                      "memory_mb": lim.memory_mb, "processes": lim.processes, "file_mb": lim.file_bytes >> 20}
             out = jail.run([sandbox_python(self.isolation), "-I", "-S", jail.path("/pbm/runner.py"), "build",
-                            jail.path("/build"), json.dumps(config)], stdout_bytes=BINARY_BYTES + 4096)
+                            jail.path("/build"), jail.path("/src"), str(BINARY_BYTES),
+                            "1" if self.isolation == "namespaces" else "0"], stdout_bytes=BINARY_BYTES + 4096)
             self.build_log = out.stderr.decode("utf-8", "replace")[-4000:]
             head, _, data = out.stdout.partition(b"\n")
             try:

@@ -40,6 +40,7 @@ import pytest
 from test_grading_support import ROOT, needs_gxx
 
 from grading import cgroups, neutral, sandbox
+from pbm import child
 
 pytestmark = [pytest.mark.skipif(sys.platform != "linux", reason="the sandbox is Linux-only"),
               pytest.mark.skipif(sandbox.backend() is None, reason=f"{sandbox.unavailable()}")]
@@ -474,8 +475,7 @@ def test_nothing_outlives_the_grader(tmp_path, how):
         while len(_live_with(f"{token}.py")) < 2 and time.monotonic() < deadline and grader.poll() is None:
             time.sleep(0.05)
         assert len(_live_with(f"{token}.py")) >= 2, "both workers should be grading"
-        workers = [int(p) for p in subprocess.run(["pgrep", "-P", str(grader.pid)], capture_output=True,
-                                                  text=True).stdout.split()]
+        workers = sorted(child.tree_pids(grader.pid) - {grader.pid})  # its workers, their sandboxes
         if how == "SIGINT":
             os.killpg(grader.pid, signal.SIGINT)
         else:

@@ -409,3 +409,27 @@ def test_a_build_hands_over_only_a_program_it_wrote(tmp_path, mode, isolation):
     why = sub.prepare()
     assert why and why.startswith("the build succeeded but did not produce bin/solution"), why
     assert sub._binary is None
+
+
+@pytest.mark.parametrize("isolation", [pytest.param("namespaces", marks=needs_namespaces), "none"])
+def test_a_runner_started_again_gets_a_fresh_copy_of_the_submission(tmp_path, isolation):
+    """After a request that killed it, a fresh runner answers the rest, from a fresh copy of the files (what
+    the first one wrote into its working folder is gone, with or without namespaces)."""
+    from grading.submission import RunLimits, Submission
+    from pbm import scenario
+
+    sub = tmp_path / "s"
+    (sub / "pkg").mkdir(parents=True)
+    (sub / "pkg" / "helper.py").write_text("X = 1\n")
+    (sub / "link.py").symlink_to("pkg/helper.py")
+    (sub / "solution.py").write_text(
+        "import os, time, link\n"
+        "def run(request):\n"
+        "    if os.path.exists('mine.txt'):\n"
+        "        return {'error': 'a file of the previous runner is still here'}\n"
+        "    open('mine.txt', 'w').write('x')\n"
+        "    time.sleep(60)\n")
+    request = next(iter(scenario.catalog().values())).request()
+    limits = RunLimits(request=sandbox.Limits(wall_s=1, cpu_s=1))
+    answers = Submission(sub, limits, isolation=isolation).answer([request, request])
+    assert [a.error for a in answers] == ["timed out: no answer within the wall-clock limit of 1 s (killed)"] * 2
