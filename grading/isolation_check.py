@@ -354,11 +354,14 @@ def run(request):
 
 def _whole_sandbox() -> Check:
     """Eight processes of 64 MiB each under a 128 MiB sandbox: how many held their memory at once."""
-    code = ("import os, time\nkids = []\nfor i in range(8):\n    r, w = os.pipe()\n    if os.fork() == 0:\n"
-            "        os.close(r)\n        try:\n            x = bytearray(64 << 20)\n            os.write(w, b'1')\n"
-            "        except MemoryError:\n            pass\n        time.sleep(5)\n        os._exit(0)\n"
-            "    os.close(w)\n    kids.append(r)\ntime.sleep(1.5)\n"
-            "print(sum(len(os.read(r, 1)) for r in kids))\n")
+    code = ("import os, time\nkids = []\nfor i in range(8):\n    r, w = os.pipe()\n    pid = os.fork()\n"
+            "    if pid == 0:\n        os.close(r)\n        try:\n            x = bytearray(64 << 20)\n"
+            "            os.write(w, b'1')\n        except MemoryError:\n            pass\n        time.sleep(5)\n"
+            "        os._exit(0)\n    os.close(w)\n    os.set_blocking(r, False)\n    kids.append((pid, r))\n"
+            "time.sleep(1.5)\nn = 0\nfor pid, r in kids:\n    try:\n        said = len(os.read(r, 1))\n"
+            "    except BlockingIOError:\n        said = 0\n"
+            "    n += said and os.waitpid(pid, os.WNOHANG) == (0, 0)\n"  # holding it now: said so, still alive
+            "print(n)\n")
     root = new_root("pbm-check-")
     try:
         from .submission import sandbox_python

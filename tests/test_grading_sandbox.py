@@ -332,10 +332,12 @@ needs_cgroups = pytest.mark.skipif(not (cgroups.in_force("memory") and cgroups.i
 @needs_namespaces
 @needs_cgroups
 def test_the_memory_of_a_whole_sandbox_is_limited_not_only_each_process():
-    code = ("import os, time\nkids = []\nfor i in range(8):\n    r, w = os.pipe()\n    if os.fork() == 0:\n"
-            "        os.close(r)\n        x = bytearray(48 << 20)\n        os.write(w, b'1')\n        time.sleep(5)\n"
-            "        os._exit(0)\n    os.close(w)\n    os.set_blocking(r, False)\n    kids.append(r)\ntime.sleep(1.5)\n"
-            "n = 0\nfor r in kids:\n    try:\n        n += len(os.read(r, 1))\n    except BlockingIOError:\n        pass\n"
+    code = ("import os, time\nkids = []\nfor i in range(8):\n    r, w = os.pipe()\n    pid = os.fork()\n"
+            "    if pid == 0:\n        os.close(r)\n        x = bytearray(48 << 20)\n        os.write(w, b'1')\n"
+            "        time.sleep(5)\n        os._exit(0)\n    os.close(w)\n    os.set_blocking(r, False)\n"
+            "    kids.append((pid, r))\ntime.sleep(1.5)\nn = 0\nfor pid, r in kids:\n    try:\n"
+            "        said = len(os.read(r, 1))\n    except BlockingIOError:\n        said = 0\n"
+            "    n += said and os.waitpid(pid, os.WNOHANG) == (0, 0)\n"  # holding it now: said so, still alive
             "print(n)\n")
     out = py(code, sandbox.Limits(wall_s=10, cpu_s=10, memory_mb=128, processes=16))
     held = int(out.stdout.decode().split()[-1])
