@@ -56,7 +56,7 @@ from dataclasses import dataclass, field, replace
 from functools import cache
 from pathlib import Path
 
-from pbm import child
+from pbm import child, executor
 from pbm.child import Outcome, stderr_tail
 from pbm.errors import PbmError
 
@@ -388,6 +388,8 @@ class Jail:
             cwd, translate = "/", _bwrap_status
 
         umask = 0o077 if self.isolation == "none" else 0o022  # bwrap's own mount points must stay traversable
+        parent = os.getpid()
+        executor.prctl()  # loaded here, not between fork and exec
         try:
             group = cgroups.Group(session.current().name, lim.sandbox_memory_bytes, lim.processes + cgroups.OWN_TASKS) \
                 if cgroups.controllers()[0] else None
@@ -407,6 +409,8 @@ class Jail:
                 os.setgroups([])
                 os.setgid(setuid)
                 os.setuid(setuid)
+            if self.isolation == "none":  # bwrap's --die-with-parent does it with namespaces
+                executor.die_with_parent(parent, leave_ctrl_c=False)  # after the uid change, which clears it
             mem = lim.memory_mb << 20
             resource.setrlimit(resource.RLIMIT_AS, (mem, mem))
 

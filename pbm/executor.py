@@ -23,6 +23,7 @@ import os
 import signal
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from functools import cache
 from typing import Any
 
 from .errors import PbmError
@@ -50,16 +51,26 @@ def parse_executor(spec: str) -> tuple[str, str | None]:
 PR_SET_PDEATHSIG = 1
 
 
-def die_with_parent(parent: int) -> None:
-    """In a child process: SIGKILL when ``parent`` (its parent) dies; it exits at once if that happened
-    already.  Ctrl-C is left to the parent."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+@cache
+def prctl() -> Callable[..., int] | None:
+    """libc's prctl (loaded in the parent: a child calls it between fork and exec), or None off Linux."""
     try:
         import ctypes
 
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        return ctypes.CDLL(None, use_errno=True).prctl
     except (OSError, AttributeError):  # pragma: no cover - not Linux
-        pass
+        return None
+
+
+def die_with_parent(parent: int, leave_ctrl_c: bool = True) -> None:
+    """In a child process: SIGKILL when ``parent`` (its parent) dies; it exits at once if that happened
+    already.  ``leave_ctrl_c``: SIGINT is ignored (the parent handles Ctrl-C and stops its children).
+    After a change of uid (which clears the setting), call it again."""
+    if leave_ctrl_c:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    call = prctl()
+    if call is not None:
+        call(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
     if os.getppid() != parent:
         os._exit(1)
 

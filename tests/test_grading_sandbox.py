@@ -435,3 +435,27 @@ def test_a_runner_started_again_gets_a_fresh_copy_of_the_submission(tmp_path, is
     limits = RunLimits(request=sandbox.Limits(wall_s=1, cpu_s=1))
     answers = Submission(sub, limits, isolation=isolation).answer([request, request])
     assert [a.error for a in answers] == ["timed out: no answer within the wall-clock limit of 1 s (killed)"] * 2
+
+
+def test_without_namespaces_the_program_dies_with_the_grader(tmp_path):
+    """``--isolation=none`` has no bwrap to die with its parent: the program itself does (and the grader's
+    janitor empties its control groups)."""
+    token = f"pbm-orphan-{os.getpid()}-{time.monotonic_ns()}"
+    code = ("from grading import sandbox\nfrom grading.submission import sandbox_python\n"
+            "jail = sandbox.Jail(sandbox.new_root(), sandbox.Limits(wall_s=60, cpu_s=60), isolation='none')\n"
+            f"jail.run([sandbox_python('none'), '-c', 'import time; time.sleep(60)', {token!r}])\n")
+    grader = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env={**os.environ, "TMPDIR": str(tmp_path)})
+    try:
+        deadline = time.monotonic() + 60
+        while not live_with(token) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert live_with(token)
+        grader.kill()
+        grader.wait()
+        deadline = time.monotonic() + 10
+        while live_with(token) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert live_with(token) == [] and list(tmp_path.iterdir()) == []
+    finally:
+        for pid in live_with(token):
+            os.kill(pid, 9)
