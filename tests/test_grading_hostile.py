@@ -63,8 +63,6 @@ build_disk_mb = 64
     ("free_fall", ""), ("particle_explosion", "set = { n = 20 }"), ("bouncing_ball", ""),
     ("hovercraft_straight", ""), ("inertia_sphere", ""), ("center_of_mass", ""), ("newton_second_law", ""),
     ("time_dilation", ""), ("light_clock", ""), ("stopwatch", "")])
-MODELS = ["particle", "particle_system", "bouncing_ball", "rigid_body_2d", "inertia", "center_of_mass", "newton",
-          "time_dilation", "light_clock", "stopwatch"]
 
 LIMIT = "limit"  # a hang: stopped by whichever of the grader's limits comes first on this machine
 FULL: dict[str, str] = {}  # full marks
@@ -73,6 +71,11 @@ FULL: dict[str, str] = {}  # full marks
 def cannot_run(reason: str) -> str:
     """The whole submission refused or unable to run: zero everywhere, its own result saying why."""
     return "cannot run: " + reason
+
+
+def every_case(message: str) -> str:
+    """It runs, and every case is lost with this message."""
+    return "every case: " + message
 
 
 #: name in tests/fixtures/hostile → {model: the message of the case that lost it} (it loses exactly those)
@@ -246,8 +249,7 @@ def make_submissions(subs: Path, targets: dict, staff: Path, out: Path) -> dict[
         "center_of_mass": "its answer was refused: it holds an integer of more than 300 digits",
         "newton": "is not a finite number"}
     shutil.copy(HOSTILE / "deep_answer.sh", subs / "deep_answer.sh")
-    expect[str(subs / "deep_answer.sh")] = {m: "the answer was refused: it is nested more than 32 levels deep"
-                                            for m in MODELS}
+    expect[str(subs / "deep_answer.sh")] = every_case("the answer was refused: it is nested more than 32 levels deep")
     return expect
 
 
@@ -267,6 +269,10 @@ def check(report: dict, name: str, expected: object) -> list[str]:
     if "LEAKED" in json.dumps(report):
         return [f"{name}: LEAKED: {[c.get('message') for c in report['cases'] if 'LEAKED' in json.dumps(c)]}"]
     lost = _lost(report)
+    if isinstance(expected, str) and expected.startswith("every case: "):
+        message = expected.removeprefix("every case: ")
+        wrong = [c["name"] for c in report["cases"] if c["score"] != 0 or message not in (c.get("message") or "")]
+        return [f"{name}: cases {wrong} did not lose everything with {message!r}"] if wrong else []
     if isinstance(expected, str):  # cannot run: zero everywhere, its own result with the reason
         reason = expected.removeprefix("cannot run: ")
         said = reason in (report["error"] or "") or all(reason in (c.get("message") or "") for c in report["cases"])
