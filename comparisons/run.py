@@ -39,7 +39,7 @@ import numpy as np
 from pbm import registry
 from pbm import scenario as catalog
 from pbm.contract import ContractError, check_result
-from pbm.errors import PbmError, origin
+from pbm.errors import PbmError, located
 from pbm.model import Truth
 from pbm.protocol import Implementation, Request, Result, Unsupported, to_jsonable
 from pbm.scenario import SizeError, SizeLimits
@@ -257,7 +257,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     except PbmError:
         raise
     except Exception as exc:  # noqa: BLE001 - an engine's own failure is a finding, not a crash of the harness
-        rec.update(status="failed", reason=f"{type(exc).__name__}: {exc} (at {origin(exc)})",
+        rec.update(status="failed", reason=located(exc),
                    traceback=traceback.format_exc(limit=4))
         return rec
     if job.get("survival_only"):
@@ -273,7 +273,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
     except PbmError:
         raise
     except Exception as exc:  # noqa: BLE001 - a truth that cannot be computed is reported, not raised
-        rec.update(status="error", reason=f"truth {sc.truth} failed: {type(exc).__name__}: {exc} (at {origin(exc)})")
+        rec.update(status="error", reason=f"truth {sc.truth} failed: {located(exc)}")
         return rec
     phases["truth_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()

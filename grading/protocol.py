@@ -18,11 +18,11 @@ from typing import Any
 from pbm import registry
 from pbm.child import TooLarge, loads
 from pbm.contract import ContractError, check_values
-from pbm.errors import UnknownNameError
+from pbm.errors import ExternalFailure, UnknownNameError
 from pbm.protocol import Request, Result, Unsupported
 
 
-class ResponseError(Exception):
+class ResponseError(ExternalFailure):
     """A response that breaks the protocol; the message names the offending key."""
 
 

@@ -28,6 +28,18 @@ class ModelError(PbmError):
     """A model spec breaks the rules of :mod:`pbm.model` (a plugin's mistake, reported in one line)."""
 
 
+class ExternalFailure(Exception):
+    """A failure of something outside the harness (a student's program, say) that its message describes in
+    full: where the harness's own code noticed it says nothing, so :func:`located` shows no file and line."""
+
+
+def located(exc: BaseException) -> str:
+    """``Type: message (at file:line)`` for a failure in code (see :func:`origin`); ``Type: message`` for an
+    :class:`ExternalFailure`, whose place in the harness is noise."""
+    text = f"{type(exc).__name__}: {exc}"
+    return text if isinstance(exc, ExternalFailure) else f"{text} (at {origin(exc)})"
+
+
 def origin(exc: BaseException) -> str:
     """``file:line`` where ``exc`` arose in the code of this project or of a plugin: the innermost frame of
     its traceback outside the Python installation (the standard library and installed packages), or the

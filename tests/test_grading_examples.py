@@ -112,6 +112,18 @@ def test_pbm_run_reports_not_implemented_in_one_line():
     assert last.startswith("pbm: error:") and "not implemented" in last
 
 
+def test_a_submissions_failure_is_reported_without_the_harness_s_file_and_line(tmp_path):
+    """What a submission did is described by its message; where the harness noticed it is noise to a student
+    (a code failure of the harness's own keeps its file and line: tests/test_reference_answers.py)."""
+    sub = tmp_path / "broken.py"
+    sub.write_text("def run(request):\n    return {'values': {}}\n")
+    proc = _pbm("run", "free_fall", "--engine", f"student:{sub}", "--json")
+    assert proc.returncode == 1, proc.stderr
+    rec = json.loads(proc.stdout)
+    assert rec["status"] == "failed" and rec["reason"].startswith("ResponseError: "), rec["reason"]
+    assert "(at " not in rec["reason"] and "submission.py" not in rec["reason"], rec["reason"]
+
+
 def test_pbm_run_with_a_missing_submission_is_one_line():
     proc = _pbm("run", "free_fall", "--engine", "student:no/such/file.py")
     assert proc.returncode == 2
