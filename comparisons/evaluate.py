@@ -7,8 +7,9 @@ number, NaN where the implementation did not give what a metric needs), ``checks
 passed, why) and ``passed``.  Each model's metrics, with their units, are listed in its spec
 (``pbm list --models``).
 
-Misses fail loudly: a truth without tolerances, or a tolerance on a metric its model does not compute,
-is a :class:`~pbm.errors.ModelError`, never a silent pass.
+Misses fail loudly: a truth without tolerances, a metric the truth leaves unbounded without the metric
+saying why (:attr:`pbm.model.Metric.informational`), or a tolerance on a metric its model does not
+compute, is a :class:`~pbm.errors.ModelError`, never a silent pass.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 
 from pbm import registry
 from pbm.errors import ModelError
-from pbm.model import Truth
+from pbm.model import Truth, source_of, unchecked
 from pbm.protocol import Request, Result, to_jsonable
 
 
@@ -43,6 +44,12 @@ def evaluate(truth_name: str, request: Request, result: Result, truth: Truth | N
         v = metrics[name]
         checks.append({"metric": name, "value": v, "bound": tol.bound,
                        "passed": bool(math.isfinite(v) and v <= tol.bound), "why": tol.why})
+    loose = unchecked(spec, truth)
+    if loose:
+        raise ModelError(f"{source_of(spec)}: model {spec.name}: truth {truth_name} bounds no {', '.join(loose)},"
+                         f" and {'the metric does' if len(loose) == 1 else 'these metrics do'} not say why it is"
+                         f" not checked: add a Tolerance for it to the truth, or informational=\"why it is shown,"
+                         f" not checked\" to Metric({loose[0]!r}, …)")
     return {
         "values": to_jsonable(values),
         "truth": to_jsonable(truth.values),
