@@ -74,9 +74,10 @@ table.matrix { width: 100%; table-layout: fixed; }
 table.matrix th.model { width: 27%; }
 table.matrix td { overflow-wrap: anywhere; }
 table.matrix td, table.matrix th { padding: 0.22rem 0.4rem; }
-details.variants { display: inline; margin: 0; }
-details.variants > summary { display: inline; font-size: 0.74rem; color: var(--muted); margin-left: 0.15rem; }
-details.variants[open] > summary { display: block; margin: 0.15rem 0 0; }
+details.variants { margin: 0.1rem 0 0; }
+details.variants > summary { display: block; font-size: 0.74rem; color: var(--muted); line-height: 1.3; }
+details.variants > summary::before { content: "▸ "; }
+details.variants[open] > summary::before { content: "▾ "; }
 details.variants ul { list-style: none; margin: 0.1rem 0 0; padding: 0; font-size: 0.8rem; }
 details.variants li { margin: 0.08rem 0; }
 details.variants .vname { color: var(--muted); margin-right: 0.25rem; }
