@@ -12,10 +12,13 @@ Ladder
     for ``--quick``).  Every job is ``{"scenario", "engine", "measure": True, "repeats", "repeat_budget_s",
     "accuracy": a, "dt": the scenario's dt (or the ``dt`` given)}``, run by
     :func:`comparisons.worker.runner_for` (isolated in a child process by default).  A point predicted to take
-    longer than ``point_budget_s`` is skipped for cost: its run is predicted as the previous point's run times
-    (a_prev/a)^(1/2), the fastest growth of steps among these controllers (estimate order 2: implicit Euler);
-    after a timeout the tighter, costlier targets are marked not attempted.  Every target appears in
-    ``points`` with its status.
+    longer than ``point_budget_s`` CPU seconds is skipped for cost: its run is predicted as the previous
+    point's setup plus its stepping times (a_prev/a)^(1/2), the fastest growth of steps among these
+    controllers (estimate order 2: implicit Euler; :func:`comparisons.ladder.predicted_run_s`);
+    after a timeout the tighter, costlier targets are marked not attempted.  A tighter target is *not needed*
+    once the error is ten times below the target error of the cost comparison and has fallen with the accuracy
+    over the last two targets: the cost at the target is bracketed and α has three points.  Every target
+    appears in ``points`` with its status.
 
 Point
     ``accuracy`` (the target), ``dt`` (the request's dt: sample spacing and largest step), ``error`` (the
@@ -40,7 +43,8 @@ Cost at the target error
 
 ``default``
     The full record at the scenario's dt and the engine's default accuracy (its class's
-    ``DEFAULT_ACCURACY``, else 1e-6), with a downsampled trajectory, like :func:`run_ladder`'s.
+    ``DEFAULT_ACCURACY``, else 1e-6), with a downsampled trajectory, like :func:`run_ladder`'s; where that
+    accuracy is one of the targets, it is the same run as that point (run once, with the trajectory).
 """
 
 from __future__ import annotations
@@ -53,16 +57,20 @@ from pbm import scenario as catalog
 
 from .cost import cost_at_error
 from .criteria import num
-from .ladder import point_summary, primary_metric
+from .ladder import point_summary, predicted_run_s, primary_metric
 from .order import fit_order
 from .worker import runner_for
 
 #: targets of the full report, loosest first
 DEFAULT_TARGETS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
 #: targets of ``--quick``
-QUICK_TARGETS = (1e-3, 1e-5, 1e-7)
+QUICK_TARGETS = (1e-3, 1e-6, 1e-9)
 #: error drop per halving of the target that still counts as falling: slope ¼ (module docstring)
 MIN_DROP = 2.0 ** 0.25
+#: a tighter target is not needed once the error is this many times below the cost comparison's target error …
+NEEDED_MARGIN = 10.0
+#: … and has fallen with the accuracy over this many consecutive targets (three points for the exponent)
+NEEDED_FALLS = 2
 #: the accuracy used for an engine that declares no DEFAULT_ACCURACY
 FALLBACK_ACCURACY = 1e-6
 
@@ -109,8 +117,8 @@ def accuracy_fit(points: list[dict[str, Any]]) -> dict[str, Any]:
 
 def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGETS, truth_cache: str | None = None,
                         isolate: bool = True, timeout_s: float = 120.0, *, dt: float | None = None,
-                        repeats: int = 5, repeat_budget_s: float = 0.5, point_budget_s: float = 8.0,
-                        default: bool = True) -> dict[str, Any]:
+                        repeats: int = 3, repeat_budget_s: float = 0.2, point_budget_s: float = 2.0,
+                        default: bool = True, warmup: bool = False) -> dict[str, Any]:
     """Run ``scenario`` on the error-controlled ``engine`` at each target accuracy (module docstring).
 
     ``engine`` is a registered label (``drake:rk3``; run in a child process when ``isolate``) or an
@@ -128,14 +136,17 @@ def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGE
     out: dict[str, Any] = {"scenario": sc.name, "model": sc.model, "engine": label, "kind": "accuracy",
                            "metric": None, "unit": None, "target": None, "dt": step, "points": [], "fit": None,
                            "accuracy_fit": None, "cost_at_target": None, "default": None}
+    shared: dict[str, Any] = {}  # the ladder's run at the default accuracy, if it made one
     if prim is not None and sc.time is not None:
         metric, unit, target = prim
         out.update(metric=metric, unit=unit, target=target)
         out["points"] = _points(runner, common, sorted((float(a) for a in targets), reverse=True), metric,
-                                timeout_s, point_budget_s)
+                                timeout_s, point_budget_s, default_accuracy(engine) if default else None, shared,
+                                target_error=target, warmup=warmup)
     if default:
-        rec = runner.run({**common, "accuracy": default_accuracy(engine), "trajectory": "plot",
-                          "warmup": not out["points"]}, timeout_s)
+        rec = shared.get("record") or runner.run({**common, "accuracy": default_accuracy(engine),
+                                                  "trajectory": "plot", "warmup": warmup and not out["points"]},
+                                                 timeout_s)
         rec.setdefault("engine", label)
         out["default"] = rec
     if prim is None or sc.time is None:
@@ -150,29 +161,53 @@ def run_accuracy_ladder(scenario: str, engine: Any, targets: Any = DEFAULT_TARGE
     return out
 
 
+def _not_needed(points: list[dict[str, Any]], target_error: float | None) -> str | None:
+    """Why no tighter target is needed, or None: the last measured error is :data:`NEEDED_MARGIN` below the
+    target error of the cost comparison, and the error fell (by ≥ :data:`MIN_DROP` per halving of the target)
+    over the last :data:`NEEDED_FALLS` targets, so the cost at the target and the exponent α have their points."""
+    ok = [p for p in points if p.get("status") == "ok" and math.isfinite(num(p.get("error")))]
+    if target_error is None or len(ok) < NEEDED_FALLS + 1 or not num(ok[-1]["error"]) <= target_error / NEEDED_MARGIN:
+        return None
+    for p, q in zip(ok[-NEEDED_FALLS - 1:-1], ok[-NEEDED_FALLS:]):
+        halvings = math.log2(p["accuracy"] / q["accuracy"])
+        if not (num(q["error"]) > 0 and (num(p["error"]) / num(q["error"])) ** (1 / halvings) >= MIN_DROP):
+            return None
+    return (f"not needed: the error is {NEEDED_MARGIN:g}× below the target error {target_error:g} and fell with the"
+            f" accuracy over the last {NEEDED_FALLS} targets (the cost at the target and the exponent have their"
+            " points)")
+
+
 def _points(runner: Any, common: dict[str, Any], targets: list[float], metric: str, timeout_s: float,
-            point_budget_s: float) -> list[dict[str, Any]]:
-    """Every target as a point: measured, failed, or skipped (for cost, or after a timeout)."""
+            point_budget_s: float, default: float | None = None,
+            shared: dict[str, Any] | None = None, target_error: float | None = None,
+            warmup: bool = False) -> list[dict[str, Any]]:
+    """Every target as a point: measured, failed, or skipped (for cost, after a timeout, or not needed:
+    :func:`_not_needed`).  The point at the ``default`` accuracy is the default run itself (the same job with
+    a plotted trajectory), kept in ``shared["record"]`` so it is not run twice."""
     points: list[dict[str, Any]] = []
     gave_up: str | None = None
     first = True
-    per_run, prev = 0.0, None  # wall s of one run of the previous measured point, and its target
+    last, prev = None, None  # the previous measured point's record, and its target
     for a in targets:
-        skip = gave_up
-        if skip is None and prev is not None:
-            predicted = per_run * math.sqrt(prev / a)
+        skip = gave_up or _not_needed(points, target_error)
+        if skip is None and last is not None:
+            predicted = predicted_run_s(last[0], math.sqrt(prev / a), last[1])
             if predicted > point_budget_s:
-                skip = (f"skipped for cost: one run predicted at {predicted:.2g} s (the previous target's run ×"
-                        f" (a_prev/a)^(1/2)) > point_budget_s = {point_budget_s:g} s")
+                skip = (f"skipped for cost: one run predicted at {predicted:.2g} CPU-s (the previous target's"
+                        " setup and its stepping × √(previous target / this one)), more than the"
+                        f" {point_budget_s:g} s this run allows a point")
         if skip:
             points.append({"accuracy": a, "dt": common["dt"], "steps": None, "status": "skipped", "reason": skip,
                            "error": math.nan, "cost": math.nan})
             continue
-        rec = runner.run({**common, "accuracy": a, "warmup": first}, timeout_s)
-        runs = len(rec.get("timing_runs") or [0]) + (1 if first else 0)
-        measured = num((rec.get("phases") or {}).get("engine_s")) / runs
-        if math.isfinite(measured) and rec.get("status") == "ok":
-            per_run, prev = measured, a
+        is_default = default is not None and math.isclose(a, default, rel_tol=1e-12)
+        warm = first and warmup
+        rec = runner.run({**common, "accuracy": a, "warmup": warm, **({"trajectory": "plot"} if is_default else {})},
+                         timeout_s)
+        if is_default and shared is not None:
+            shared["record"] = rec
+        if rec.get("status") == "ok":
+            last, prev = (rec, warm), a
         first = False
         point = point_summary(rec, metric)
         point.update(accuracy=a, request_steps=rec.get("steps"), steps=(rec.get("timing") or {}).get("steps"))

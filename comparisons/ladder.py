@@ -2,7 +2,8 @@
 the observed order of convergence, the floating-point floor and the cost at a chosen error.
 
 Ladder
-    dtₖ = dt_max / 2ᵏ for k = 0, 1, … while dtₖ ≥ dt_min (default 1/30 s down to ≈ 1.6e-5 s, 12 points).
+    dtₖ = dt_max / 2ᵏ for k = 0, 1, … while dtₖ ≥ dt_min (default 1/30 s down to ≈ 1.6e-5 s, 12 points;
+    ``--quick``: dt_max / 4ᵏ down to 1e-4 s, 5 points, ``ratio`` = 4).
     A point needing more than ``max_steps`` steps is *skipped for cost* and kept as such (never dropped);
     a point that fails (non-finite, crash, timeout) is kept as a failure at its dt, and the rest of the
     ladder is still attempted (after a timeout the finer, costlier points are marked not attempted).
@@ -13,9 +14,11 @@ Error
 
 Cost
     Wall seconds per simulated second, ``timing.wall_s / duration`` (adapters time only the stepping,
-    so the error bookkeeping is outside the timed region): the minimum over ``repeats`` runs, after a
-    warm-up run at the ladder's first (cheapest) point.  Repeats stop early once the runs of a point have
-    taken ``repeat_budget_s``: long runs are timed fewer times, and the point records how many.
+    so the error bookkeeping is outside the timed region): the minimum over ``repeats`` runs (each adapter
+    warms up a throwaway copy of its scene before its timed run; ``warmup`` adds a whole untimed run before the
+    ladder's first point).  Repeats stop early once the runs of a point have
+    taken ``repeat_budget_s``, setup included: long runs, and runs whose scene takes long to build, are timed
+    fewer times, and the point records how many.
 
 Order
     :func:`comparisons.order.fit_order`: least squares of log e against log dt over the asymptotic points, with the range
@@ -70,27 +73,32 @@ class LadderConfig:
 
     dt_max: float = 1 / 30  # s
     dt_min: float = 1e-5  # s
+    ratio: int = 2  # dtₖ₊₁ = dtₖ / ratio
     max_steps: int = 200_000  # points needing more steps are skipped for cost
-    repeats: int = 5  # timed runs per point (minimum taken)
-    repeat_budget_s: float = 0.5  # stop repeating a point once its runs took this long, s
-    point_budget_s: float = 8.0  # skip a point whose predicted run (2× the previous one's) is longer, s
-    default_budget_s: float | None = None  # skip the run at the scenario's dt if predicted longer (quick)
+    repeats: int = 3  # timed runs per point (minimum taken)
+    repeat_budget_s: float = 0.2  # stop repeating a point once its runs (setup included) took this long, s
+    point_budget_s: float = 2.0  # skip a point whose run is predicted to cost more CPU s (predicted_run_s)
+    default_budget_s: float | None = 10.0  # skip the run at the scenario's dt if predicted to cost more CPU s
     point_timeout_s: float = 120.0  # one point (all its runs) in the child, s
     isolate: bool = True  # run points in a child process
+    warmup: bool = False  # an untimed run before the ladder's first point (every engine's adapter already
+    # builds and steps a throwaway copy of its scene before each timed run: adapters.common.warm_up)
 
     @classmethod
     def quick(cls) -> LadderConfig:
-        return cls(dt_min=1e-4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_budget_s=1.0,
-                   default_budget_s=8.0, point_timeout_s=60.0)
+        """Every other rung of the full ladder (÷4 per point) down to 1e-4 s, one timed run per point."""
+        return cls(dt_min=1e-4, ratio=4, max_steps=20_000, repeats=1, repeat_budget_s=0.2, point_budget_s=1.0,
+                   default_budget_s=4.0, point_timeout_s=60.0)
 
     def dts(self) -> list[float]:
-        """dt_max, dt_max/2, … down to the last one ≥ dt_min (s)."""
+        """dt_max, dt_max/ratio, … down to the last one ≥ dt_min (s)."""
         if not (self.dt_max > 0 and self.dt_min > 0 and self.dt_min <= self.dt_max):
             raise PbmError(f"the ladder needs 0 < dt_min ≤ dt_max, got dt_min = {self.dt_min:g} s,"
                            f" dt_max = {self.dt_max:g} s")
-        n = int(math.floor(math.log2(self.dt_max / self.dt_min) + 1e-9)) + 1
-        return [self.dt_max / 2**k for k in range(n)]
-
+        if not (isinstance(self.ratio, int) and self.ratio >= 2):
+            raise PbmError(f"the ladder's ratio must be an integer ≥ 2, got {self.ratio!r}")
+        n = int(math.floor(math.log(self.dt_max / self.dt_min, self.ratio) + 1e-9)) + 1
+        return [self.dt_max / self.ratio**k for k in range(n)]
 
 
 def point_summary(rec: dict[str, Any], metric: str | None) -> dict[str, Any]:
@@ -126,14 +134,15 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
         out.update(metric=metric, unit=unit, target=target)
         out["points"] = _ladder_points(sc, runner, common, config, metric)
     if default_dt:  # after the ladder, whose first point warmed the engine up
-        predicted = _predicted_default_s(sc, out["points"])
+        predicted = _predicted_default_s(sc, out["points"], config.warmup)
         if config.default_budget_s is not None and predicted > config.default_budget_s:
             request = sc.request()
             rec = {"scenario": sc.name, "engine": label, "dt": request.dt, "steps": request.steps,
-                   "status": "skipped", "reason": f"skipped for cost in this run: predicted {predicted:.2g} s"
-                                                  f" > default_budget_s = {config.default_budget_s:g} s (--quick)"}
+                   "status": "skipped", "reason": f"skipped for cost in this run: predicted {predicted:.2g} CPU-s,"
+                                                  f" more than the {config.default_budget_s:g} s it allows one run"}
         else:
-            rec = runner.run({**common, "dt": None, "trajectory": "plot", "warmup": not out["points"],
+            warm = config.warmup and not out["points"]
+            rec = runner.run({**common, "dt": None, "trajectory": "plot", "warmup": warm,
                               "limits": SINGLE_RUN_LIMITS, "oversized": "skip"}, config.point_timeout_s)
         rec.setdefault("engine", label)
         out["default"] = rec
@@ -145,17 +154,34 @@ def run_ladder(scenario: str, engine: Any, config: LadderConfig, truth_cache: st
     return out
 
 
-def _predicted_default_s(sc: Any, points: list[dict[str, Any]]) -> float:
+def predicted_run_s(rec: dict[str, Any], scale: float, warmup: bool = False) -> float:
+    """Seconds one run of a job like ``rec`` should take with ``scale`` times its steps: its setup plus
+    ``scale`` × its stepping.  A record has the wall seconds of its whole runs (``phases.engine_s``, setup
+    included; a ``warmup`` run among them) and of each run's timed stepping (``timing_runs``); their ratio
+    splits its CPU seconds (``phases.engine_cpu_s``, steady on a busy machine where wall time swells) into
+    setup and stepping.  Where setup dominates (a thousand bodies to build, a first run's imports), more steps
+    cost little more.  0 when nothing was measured."""
+    ph = rec.get("phases") or {}
+    walls = [w for w in (rec.get("timing_runs") or []) if math.isfinite(num(w))]
+    runs = max(1, len(walls) + (1 if warmup else 0))
+    whole = num(ph.get("engine_s")) / runs
+    cpu = num(ph.get("engine_cpu_s"))
+    cpu = (cpu if math.isfinite(cpu) else num(ph.get("engine_s"))) / runs
+    if not math.isfinite(cpu):
+        return 0.0
+    stepping = min(1.0, sum(walls) / len(walls) / whole) if walls and whole > 0 else 1.0
+    return cpu * (1.0 - stepping) + cpu * stepping * scale
+
+
+def _predicted_default_s(sc: Any, points: list[dict[str, Any]], warmup: bool = False) -> float:
     """Seconds one run at the scenario's own dt should take, scaled by steps from the finest measured
-    point's run (setup included, so an overestimate when setup dominates); 0 when nothing was measured."""
+    point's run (:func:`predicted_run_s`); 0 when nothing was measured."""
     measured = [p for p in points if p.get("status") == "ok" and (p.get("phases") or {}).get("engine_s")]
     if sc.time is None or not measured:
         return 0.0
     last = measured[-1]
-    runs = max(1, len(last.get("timing_runs") or [0]) + (1 if last is points[0] else 0))
-    per_run = num(last["phases"]["engine_s"]) / runs
     steps = max(1, round(sc.time.duration / sc.time.dt))
-    return per_run * max(1.0, steps / max(1, last.get("steps") or 1))
+    return predicted_run_s(last, max(1.0, steps / max(1, last.get("steps") or 1)), warmup and last is points[0])
 
 
 def _ladder_points(sc: Any, runner: Any, common: dict[str, Any], config: LadderConfig,
@@ -163,27 +189,29 @@ def _ladder_points(sc: Any, runner: Any, common: dict[str, Any], config: LadderC
     """Every dt of the ladder as a point: measured, failed, or skipped (for cost, or after a timeout).
 
     A point is skipped for cost when it needs more than ``max_steps`` steps, or when one run of it is
-    predicted (twice the previous point's run: twice the steps) to take longer than ``point_budget_s``.
+    predicted (:func:`predicted_run_s`: the previous point's setup and ``ratio`` × its stepping) to cost more
+    than ``point_budget_s`` CPU seconds.
     """
     points: list[dict[str, Any]] = []
     gave_up: str | None = None
     first = True
-    per_run = 0.0  # wall s of one run of the previous point (setup included)
+    predicted = 0.0  # CPU s of one run of the next point, from the previous one's
     for dt in config.dts():
         steps = max(1, round(sc.time.duration / dt))
-        skip = gave_up or (f"skipped for cost: {steps} steps > max_steps = {config.max_steps}"
+        skip = gave_up or (f"skipped for cost: {steps} steps, more than the {config.max_steps} this run allows"
+                           " a point (--max-steps)"
                            if steps > config.max_steps else None)
-        if skip is None and 2 * per_run > config.point_budget_s:
-            skip = (f"skipped for cost: one run predicted at {2 * per_run:.2g} s (twice the previous point's)"
-                    f" > point_budget_s = {config.point_budget_s:g} s")
+        if skip is None and predicted > config.point_budget_s:
+            skip = (f"skipped for cost: one run predicted at {predicted:.2g} CPU-s (the previous point's setup"
+                    f" and {config.ratio}× its stepping), more than the {config.point_budget_s:g} s this run"
+                    " allows a point")
         if skip:
             points.append({"dt": dt, "steps": steps, "status": "skipped", "reason": skip,
                            "error": math.nan, "cost": math.nan})
             continue
-        rec = runner.run({**common, "dt": dt, "warmup": first}, config.point_timeout_s)
-        runs = len(rec.get("timing_runs") or [0]) + (1 if first else 0)
-        per_run = num((rec.get("phases") or {}).get("engine_s")) / runs
-        per_run = per_run if math.isfinite(per_run) else 0.0
+        warm = first and config.warmup
+        rec = runner.run({**common, "dt": dt, "warmup": warm}, config.point_timeout_s)
+        predicted = predicted_run_s(rec, config.ratio, warm)
         first = False
         points.append(point_summary(rec, metric))
         if rec.get("status") == "unsupported":

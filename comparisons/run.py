@@ -12,13 +12,15 @@ A job is a plain dict (it crosses process boundaries as JSON):
 ``scenario``, ``engine`` (a name, or an Implementation in this process), ``dt``, ``overrides``,
 ``duration`` — what to run; ``trajectory`` — ``"full"`` (the sampled trajectory in the record),
 ``"plot"`` (≤ 400 samples of it and of the truth's series) or None; ``measure`` — add ``phases``
-(engine_s, truth_s, eval_s), ``timing_runs`` and ``cost`` (s per simulated s, the minimum over
-``repeats`` runs within ``repeat_budget_s``), after a ``warmup`` run if asked; ``assess`` — judge the
-hard case (:mod:`comparisons.stability`); ``survival_only`` — judge it without the truth (bisection
-probes); ``truth_cache`` — a directory shared by workers (:mod:`comparisons.truth_cache`); ``accuracy`` —
+(engine_s, truth_s, eval_s: wall s; engine_cpu_s: CPU s of the runs), ``timing_runs`` and ``cost`` (s
+per simulated s, the minimum over ``repeats`` runs, repeated while the runs so far, setup included, took
+less than ``repeat_budget_s``), after a ``warmup`` run if asked; ``assess`` — judge the hard case
+(:mod:`comparisons.stability`); ``survival_only`` — judge it without the truth (bisection probes);
+``truth_cache`` — a directory shared by workers (:mod:`comparisons.truth_cache`); ``accuracy`` —
 the target accuracy of an error-controlled engine (set as its ``accuracy`` attribute before the run);
 ``limits`` — ``{max_steps, max_bytes, max_seconds}``: a larger run is refused before it starts
 (:class:`~pbm.scenario.SizeError`, bad input), or with ``oversized: "skip"`` recorded as skipped;
+``max_cpu_seconds`` (a report's budget): a run predicted to cost more CPU seconds is skipped for cost;
 ``progress`` — a bar with the estimated time left on stderr for a run predicted to take over 2 s.
 """
 
@@ -155,16 +157,20 @@ PROGRESS_ABOVE_S = 2.0
 PROBE_ABOVE_STEPS = 20_000
 
 
-def predict_seconds(impl: Implementation, request: Request) -> float | None:
-    """Wall seconds a run should take: a probe of the same request with fewer steps (200 to 5000, setup
-    included, so an overestimate when setup dominates), scaled by steps; None for short or static runs."""
+def predict_seconds(impl: Implementation, request: Request, clock: Any = time.perf_counter) -> float | None:
+    """Seconds a run should take on ``clock`` (wall by default; ``time.process_time`` for CPU seconds): a
+    probe of the same request with fewer steps (200 to 5000), its setup as it is plus its stepping (the
+    result's timed ``wall_s`` against the probe's whole wall time) scaled by steps; None for short or static
+    runs."""
     if request.steps is None or request.steps <= PROBE_ABOVE_STEPS:
         return None
     n = max(200, min(5000, request.steps // 50))
     probe = dataclasses.replace(request, steps=n, sample_stride=max(1, n // 50))
-    t0 = time.perf_counter()
-    impl.run(probe)
-    return (time.perf_counter() - t0) * request.steps / n
+    t0, w0 = clock(), time.perf_counter()
+    result = impl.run(probe)
+    spent, wall = clock() - t0, time.perf_counter() - w0
+    stepping = min(1.0, max(0.0, float(result.wall_s) / wall)) if wall > 0 and result.wall_s else 1.0
+    return spent * (1.0 - stepping) + spent * stepping * request.steps / n
 
 
 @contextmanager
@@ -203,8 +209,28 @@ def _sized_request(sc: catalog.Scenario, job: dict[str, Any]) -> Request:
                       limits=limits)
 
 
+def _requested_accuracy(impl: Implementation, job: dict[str, Any]) -> float | None:
+    """The target accuracy a run of an error-controlled variant had (the job's, else the engine's default);
+    None for every other implementation."""
+    from .accuracy_ladder import default_accuracy, is_error_controlled
+
+    if not is_error_controlled(impl):
+        return None
+    return float(job["accuracy"]) if job.get("accuracy") is not None else default_accuracy(impl)
+
+
 def run_job(job: dict[str, Any]) -> dict[str, Any]:
-    """Run one job (the module docstring) and return its JSON-ready record."""
+    """Run one job (the module docstring) and return its JSON-ready record; a measured job's ``phases``
+    also get ``cpu_s``, the CPU seconds of this process over the whole job (wall phases swell on a busy
+    machine, CPU seconds much less)."""
+    c0 = time.process_time()
+    rec = _run_job(job)
+    if isinstance(rec.get("phases"), dict):
+        rec["phases"]["cpu_s"] = time.process_time() - c0
+    return rec
+
+
+def _run_job(job: dict[str, Any]) -> dict[str, Any]:
     sc = catalog.get(job["scenario"]) if isinstance(job["scenario"], str) else job["scenario"]
     impl = implementation(job.get("engine") or "reference")
     if job.get("accuracy") is not None:  # an error-controlled engine's target for this run
@@ -220,7 +246,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
                 "status": "skipped", "reason": f"skipped for size: {exc}"}
     rec = record_for(sc, request, impl.label)
     measure = bool(job.get("measure"))
-    phases = {"engine_s": 0.0, "truth_s": 0.0, "eval_s": 0.0}
+    phases = {"engine_s": 0.0, "engine_cpu_s": 0.0, "truth_s": 0.0, "eval_s": 0.0}
     if measure:
         rec["phases"] = phases
     why = impl.supports(sc.model, sc.name)
@@ -228,12 +254,16 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         rec.update(status="unsupported", reason=why)
         return rec
 
+    whole: list[float] = []  # wall s of each run, setup included (the repeat budget counts these)
+
     def run_once() -> Result:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             return impl.run(request)
         finally:
-            phases["engine_s"] += time.perf_counter() - t0
+            whole.append(time.perf_counter() - t0)
+            phases["engine_s"] += whole[-1]
+            phases["engine_cpu_s"] += time.process_time() - c0
 
     try:
         predicted = None
@@ -247,8 +277,15 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
                 raise exc
             rec.update(status="skipped", reason=f"skipped for size: {exc}")
             return rec
+        max_cpu = (job.get("limits") or {}).get("max_cpu_seconds")
+        cpu = predict_seconds(impl, request, time.process_time) if max_cpu is not None else None
+        if cpu is not None and cpu > max_cpu:  # a budget of the report's: skipped for cost, and said so
+            rec.update(status="skipped", reason=f"skipped for cost: one run predicted at {cpu:.2g} CPU-s, more"
+                                                f" than the {max_cpu:g} s this run allows a run")
+            return rec
         if job.get("warmup"):
             run_once()
+            whole.clear()
         with progress_bar(predicted if job.get("progress") else None, f"{sc.name} on {impl.label}"):
             result = run_once()
     except Unsupported as exc:
@@ -287,13 +324,20 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         from . import stability
 
         rec["hard"] = stability.assess(sc, request, result, rec)
+    accuracy = _requested_accuracy(impl, job)
+    if accuracy is not None:  # an error-controlled run is judged by the accuracy it was asked for
+        from . import accuracy_contract
+        from .ladder import primary_metric
+
+        prim = primary_metric(sc)
+        rec = accuracy_contract.apply(rec, sc.spec, prim[0] if prim else None, accuracy, request, result, truth)
     phases["eval_s"] = time.perf_counter() - t0
     if not measure:
         return rec
     walls = [float(result.wall_s)]
     if rec["status"] == "ok" and request.duration:
         budget = float(job.get("repeat_budget_s", 1.0))
-        while len(walls) < int(job.get("repeats", 1)) and sum(walls) < budget:
+        while len(walls) < int(job.get("repeats", 1)) and sum(whole) < budget:
             try:
                 walls.append(float(run_once().wall_s))
             except Exception:  # noqa: BLE001 - a failing repeat does not undo the measured run

@@ -89,7 +89,7 @@ def first_order_tolerance(e1_norm: float, dt: float, steps: int, scale: float, w
     """The lecture scheme's leading global error dt·|e₁| ×1.25 plus rounding (comparisons.theory)."""
     return Tolerance.of_rounding(theory.roundoff(steps, scale), max(scale, 1.0),
                                  f"{what}: semi-implicit Euler's leading global error dt·|e₁| = {e1_norm * dt:.3g}"
-                                 f" (variational equation, comparisons.theory) ×{theory.REMAINDER_ALLOWANCE}"
+                                 f" (the variational equation along the exact motion) ×{theory.REMAINDER_ALLOWANCE}"
                                  f" for the O(dt²) remainder, plus rounding",
                                  method=theory.REMAINDER_ALLOWANCE * e1_norm * dt)
 

@@ -47,7 +47,7 @@ def parabola_truth(req: Request) -> Truth:
     scale = float(np.abs(x).max() + np.abs(v).max())
     rounding, per = theory.roundoff(req.steps, scale), max(scale, 1.0)  # its allowance: ulps of per
     method = 0.5 * g * T * req.dt * (1 + 1e-9)
-    why = "semi-implicit Euler on constant acceleration is exactly ½|g|·t·dt off the parabola (comparisons.theory)"
+    why = "semi-implicit Euler on constant acceleration is exactly ½|g|·t·dt off the parabola"
     # each sample's own bound: ½|g|·t·dt at its time t, and the rounding of the k steps taken so far
     so_far = np.array([theory.roundoff(k, scale) for k in req.sample_steps()])
     return Truth(

@@ -66,7 +66,7 @@ def explosion_truth(req: Request) -> Truth:
                 "final_positions": x.tolist()},
         tolerances={"position_error_max_particle": Tolerance.of_rounding(
             theory.roundoff(req.steps, scale), max(scale, 1.0),
-            "every particle is a free fall: semi-implicit Euler is ½|g|·t·dt off (comparisons.theory)",
+            "every particle is a free fall: semi-implicit Euler is ½|g|·t·dt off its parabola",
             method=0.5 * g * T * req.dt * (1 + 1e-9))})
 
 

@@ -244,10 +244,10 @@ def _tolerance(norm: float, dt: float, steps: int, scale: float, what: str) -> T
     plus rounding."""
     lead = norm * dt
     return Tolerance.of_rounding(theory.roundoff(steps, scale), max(scale, 1.0),
-                                 f"{what}: semi-implicit Euler's global error dt·|e₁| + dt²·|e₂| = {lead:.3g} (e₁"
-                                 f" from the variational equation, comparisons.theory; e₂ from the next order,"
-                                 f" second_order_error) ×{theory.REMAINDER_ALLOWANCE} for the O(dt³) remainder,"
-                                 f" plus rounding", method=theory.REMAINDER_ALLOWANCE * lead)
+                                 f"{what}: semi-implicit Euler's global error dt·|e₁| + dt²·|e₂| = {lead:.3g} (e₁ and"
+                                 f" e₂, its first- and second-order terms, from the variational equation along the"
+                                 f" exact motion) ×{theory.REMAINDER_ALLOWANCE} for the O(dt³) remainder, plus"
+                                 f" rounding", method=theory.REMAINDER_ALLOWANCE * lead)
 
 
 def switch_step(b: float, dt: float) -> float:

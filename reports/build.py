@@ -39,15 +39,28 @@ SCHEMA = "pbm-report/1"
 
 #: bisection settings for the hard cases: stop at hi/lo ≤ ratio or after max_probes runs
 BISECT_FULL = {"ratio": 1.05, "max_probes": 12, "max_steps": 200_000}
-BISECT_QUICK = {"ratio": 1.6, "max_probes": 5, "max_steps": 20_000}
+BISECT_QUICK = {"ratio": 1.6, "max_probes": 4, "max_steps": 20_000}
+#: a hard case's run predicted to cost more CPU seconds than this is skipped for cost
+HARD_RUN_BUDGET_S = 8.0
+
+
+def _bodies(sc: catalog.Scenario) -> int:
+    """How many bodies a scene has, as far as its request shows: the most rows of a numeric table among its
+    parameters (a particle system's initial velocities, one row per particle), else 1."""
+    rows = [len(v) for v in sc.request().params.values()
+            if isinstance(v, list) and v and all(isinstance(r, list) and r and
+                                                 all(isinstance(x, (int, float)) for x in r) for r in v)]
+    return max(rows, default=1)
 
 
 def _estimate_cost(sc: catalog.Scenario, config: LadderConfig) -> float:
-    """Steps a task will take (for ordering: longest first, so two workers finish together)."""
+    """Steps a task will take, times its model's cost per step and its bodies (for ordering: longest first,
+    so the workers finish together instead of one running a thousand-body ladder alone at the end)."""
     if sc.time is None:
         return 1.0
     steps = [min(round(sc.time.duration / dt), config.max_steps + 1) for dt in config.dts()]
-    return sc.spec.cost_weight * (sum(s for s in steps if s <= config.max_steps) + sc.time.duration / sc.time.dt)
+    return sc.spec.cost_weight * _bodies(sc) * (sum(s for s in steps if s <= config.max_steps)
+                                                + sc.time.duration / sc.time.dt)
 
 
 def plan(scenarios: list[catalog.Scenario], engines: list[str], support: dict[str, dict[str, str | None]],
@@ -72,13 +85,14 @@ def plan(scenarios: list[catalog.Scenario], engines: list[str], support: dict[st
             if sc.hard_case is not None:
                 tasks.append((cost * 2, ("hard", sc.name, eng),
                               hard_case_task, (sc.name, eng, bisect, config.isolate, truth_cache,
-                                               config.point_timeout_s)))
+                                               config.point_timeout_s, HARD_RUN_BUDGET_S)))
             elif is_error_controlled(eng) and sc.time is not None:
                 # an error-controlled integrator chooses its steps: a ladder of target accuracies instead of
                 # dt, at the dt ladder's coarsest step (the output spacing and the largest step allowed)
                 targets = list(QUICK_TARGETS if quick else DEFAULT_TARGETS)
                 options = {"repeats": config.repeats, "repeat_budget_s": config.repeat_budget_s,
-                           "point_budget_s": config.point_budget_s, "dt": min(config.dt_max, sc.time.duration)}
+                           "point_budget_s": config.point_budget_s, "dt": min(config.dt_max, sc.time.duration),
+                           "warmup": config.warmup}
                 tasks.append((cost, ("ladder", sc.name, eng), accuracy_ladder_task,
                               (sc.name, eng, targets, truth_cache, config.isolate, config.point_timeout_s,
                                options)))
@@ -95,7 +109,8 @@ def scenario_entry(sc: catalog.Scenario) -> dict[str, Any]:
     plot = sc.plot or (asdict(sc.spec.plot) if sc.spec.plot else None)
     return {"title": sc.title, "model": sc.model, "lecture": sc.lecture, "checks": sc.checks, "truth": sc.truth,
             "time": sc.time.model_dump() if sc.time else None, "hard_case": sc.hard_case,
-            "primary": {"metric": prim[0], "unit": prim[1], "target": prim[2]} if prim else None, "plot": plot}
+            "primary": {"metric": prim[0], "unit": prim[1], "target": prim[2]} if prim else None, "plot": plot,
+            "metrics": {m.name: {"unit": m.unit, "doc": m.doc} for m in sc.spec.metrics}}
 
 
 def resolve_engines(engines: list[str] | None) -> list[str]:
@@ -158,6 +173,17 @@ def build_report(out_dir: str = "reports/out", quick: bool = False, engines: lis
     config.dts()  # validates the ladder
     bisect = BISECT_QUICK if quick else BISECT_FULL
     engine_list = resolve_engines(engines)
+    quick_subset = None
+    if quick:
+        from comparisons.accuracy_ladder import DEFAULT_TARGETS, QUICK_TARGETS
+
+        from .quick import quick_engines, subset
+
+        left_out: list[str] = []
+        if not engines:  # named engines run as named
+            engine_list, left_out = quick_engines(engine_list)
+        quick_subset = subset(left_out, config, LadderConfig(), QUICK_TARGETS, DEFAULT_TARGETS, BISECT_QUICK,
+                              BISECT_FULL)
     scenario_list = resolve_scenarios(scenarios)
     out = Path(out_dir)
     try:
@@ -166,7 +192,7 @@ def build_report(out_dir: str = "reports/out", quick: bool = False, engines: lis
         raise PbmError(f"cannot create the output folder {out_dir}: {exc.strerror}") from None
     support = support_matrix(scenario_list, engine_list)
     results: dict[str, Any] = {
-        "schema": SCHEMA, "complete": False, "quick": quick,
+        "schema": SCHEMA, "complete": False, "quick": quick, "quick_subset": quick_subset,
         "command": environment.command_line(argv), "argv": list(argv or []),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "git_revision": environment.git_revision(), "machine": environment.machine(),
@@ -226,8 +252,9 @@ def build_report(out_dir: str = "reports/out", quick: bool = False, engines: lis
 
 
 def phase_totals(results: dict[str, Any]) -> dict[str, float]:
-    """Seconds spent in the engines, in truth computation and in evaluation, summed over every run."""
-    tot = {"engine_s": 0.0, "truth_s": 0.0, "eval_s": 0.0}
+    """Seconds spent in the engines, in truth computation and in evaluation, and the CPU seconds of the
+    workers' children over their jobs (``cpu_s``), summed over every run."""
+    tot = {"engine_s": 0.0, "engine_cpu_s": 0.0, "truth_s": 0.0, "eval_s": 0.0, "cpu_s": 0.0}
 
     def add(ph: dict[str, Any] | None) -> None:
         for k in tot:

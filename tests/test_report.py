@@ -184,3 +184,164 @@ def test_chromium_loads_the_page_and_shows_the_plots(small_report: Path, tmp_pat
     assert float(np.var(img)) > 1e-3
     colourful = np.mean(np.ptp(img, axis=2) > 0.15)  # the pass/fail badges and links are coloured
     assert colourful > 1e-4
+
+
+#: measures the rendered page in the browser and leaves the numbers on <body data-layout="…">
+LAYOUT_JS = """<script>
+(function () {
+  var W = window.innerWidth, H = window.innerHeight, out = {W: W, H: H};
+  out.docOverflow = document.documentElement.scrollWidth - W;
+  var sm = document.querySelector('div.summary');
+  out.summaryOverflow = sm.scrollWidth - sm.clientWidth;
+  out.tables = Array.prototype.map.call(sm.querySelectorAll('table'), function (t) {
+    return [t.id, t.getBoundingClientRect().right, t.scrollWidth - t.clientWidth]; });
+  out.cells = Array.prototype.filter.call(sm.querySelectorAll('td, th'), function (c) {
+    return c.scrollWidth > c.clientWidth + 1; }).map(function (c) { return c.textContent.trim().slice(0, 40); });
+  var th = Array.prototype.filter.call(document.querySelectorAll('#pass-matrix th'),
+                                       function (h) { return h.textContent.trim() === 'reference'; })[0];
+  if (th) { var r = th.getBoundingClientRect(); out.ref = [r.left, r.right, r.top, r.bottom]; }
+  document.body.setAttribute('data-layout', JSON.stringify(out));
+})();
+</script>"""
+
+
+def every_engine(results: dict) -> dict:
+    """``results`` (a reference-only run) with its records copied to every registered engine and variant, so
+    the summary has the columns and names of a full run (a rendering test: the numbers are the reference's)."""
+    import copy
+
+    from pbm.matrix import engine_labels
+
+    labels = engine_labels()
+    out = copy.deepcopy(results)
+    out["config"]["engines"] = labels
+    for key in ("ladders", "hard_cases"):
+        out[key] = [{**copy.deepcopy(x), "engine": e} for x in results[key] for e in labels]
+    out["support"] = {n: {e: None for e in labels} for n in results["support"]}
+    return out
+
+
+def every_state(results: dict) -> dict:
+    """``every_engine(results)`` with the variants of each engine cycling through every state a summary cell
+    can show (pass, FAIL, crashed, skipped, n/a), so the folded tallies are as long as they get."""
+    out = every_engine(results)
+    index = {e: i for labels in __import__("pbm.matrix").matrix.by_family(out["config"]["engines"]).values()
+             for i, e in enumerate(labels)}
+    for lad in out["ladders"]:
+        rec, i = lad.get("default"), index[lad["engine"]] % 5
+        if not rec or i == 0:
+            continue
+        if i == 1:
+            rec["passed"] = False
+            for c in rec.get("checks", []):
+                c["passed"] = False
+        else:
+            rec["status"] = {2: "failed", 3: "skipped", 4: "unsupported"}[i]
+            rec["reason"] = "made so for the layout test"
+    for hc in out["hard_cases"]:
+        hc["survived"] = {0: True, 1: False, 2: None}[index[hc["engine"]] % 3]
+    return out
+
+
+def layout(exe: str, page: Path, profile: Path, width: int = 1400, height: int = 900) -> dict:
+    """The page's layout in Chromium at width × height px (LAYOUT_JS's numbers)."""
+    probe = page.with_name("layout.html")
+    probe.write_text(page.read_text().replace("</body>", LAYOUT_JS + "</body>"))
+    dom = browser(exe, profile, f"--window-size={width},{height}", "--dump-dom", probe.resolve().as_uri())
+    assert dom.returncode == 0, dom.stderr[-500:]
+    found = re.search(r'data-layout="([^"]*)"', dom.stdout)
+    assert found, "the layout probe did not run"
+    return json.loads(unescape(found.group(1)))
+
+
+def test_chromium_the_summary_fits_1400_px_with_the_reference_first_on_screen(small_report: Path, tmp_path: Path,
+                                                                            monkeypatch):
+    """With every registered engine and variant in every state, the summary at 1400 px has no sideways scroll (neither the
+    page, the summary box nor any of its tables is wider than its box) and the pass matrix's reference column
+    is inside the first screen; no cell's content spills out of it.  Control: the old layout, one column per
+    variant, does overflow, so the measurement can see what it checks."""
+    exe = chromium()
+    data = every_state(load_results(small_report / "results.json"))
+    page = render_report(data, tmp_path / "wide")
+    got = layout(exe, page, tmp_path / "p3")
+    assert got["W"] == 1400
+    assert got["docOverflow"] <= 0 and got["summaryOverflow"] <= 0, got
+    assert all(right <= got["W"] and over <= 0 for _id, right, over in got["tables"]), got["tables"]
+    assert got["cells"] == [], got["cells"]  # nothing spills out of its cell either
+    left, right, _top, bottom = got["ref"]
+    assert 0 <= left and right <= got["W"] and bottom <= got["H"], got["ref"]
+    assert re.search(r'id="pass-matrix".*?<th class="engine">([^<]+)</th>', page.read_text(),
+                     re.DOTALL).group(1) == "reference"
+
+    import reports.summary
+
+    monkeypatch.setattr(reports.summary, "columns", lambda engines: [{"family": e, "labels": [e]} for e in engines])
+    flat = layout(exe, render_report(data, tmp_path / "flat"), tmp_path / "p4")
+    assert flat["summaryOverflow"] > 0 or flat["cells"] or any(over > 0 or right > flat["W"]
+                                                               for _i, right, over in flat["tables"])
+
+
+def _fail(results: dict, scenario: str, engine: str, metric: str, note: str) -> None:
+    """Make ``engine``'s default run of ``scenario`` fail its check on ``metric`` (value 10× the bound)."""
+    lad = next(x for x in results["ladders"] if x["scenario"] == scenario and x["engine"] == engine)
+    rec = lad["default"]
+    for c in rec["checks"]:
+        if c["metric"] == metric:
+            c["value"], c["passed"] = 10 * float(c["bound"]) + 1e-9, False
+    rec["passed"], rec["notes"] = False, [note]
+
+
+def test_findings_are_grouped_by_cause_with_the_notes_of_the_runs_they_concern(small_report: Path):
+    """Two variants of one engine failing the same check are one finding (the engine named with its variants);
+    a second engine failing it is another (its cause is its own); the notes of the failing runs ride with their
+    finding, and no passing run's note reaches the summary.  A model no engine but the reference runs is one
+    line, with the reason the engines give."""
+    from reports.summary import summarize
+
+    data = every_engine(load_results(small_report / "results.json"))
+    for lad in data["ladders"]:
+        if lad["default"]:
+            lad["default"]["notes"] = [f"a harmless note of {lad['engine']}"]
+    _fail(data, "free_fall", "mujoco", "position_error_max", "mujoco's quirk")
+    _fail(data, "free_fall", "mujoco:rk4", "position_error_max", "rk4's quirk")
+    _fail(data, "free_fall", "box2d", "position_error_max", "box2d's quirk")
+    others = [e for e in data["config"]["engines"] if e != "reference"]
+    data["ladders"] = [x for x in data["ladders"]
+                       if not (x["scenario"] == "inertia_sphere" and x["engine"] in others)]
+    data["support"]["inertia_sphere"] = {e: None if e == "reference" else "not a physics-engine model: a formula"
+                                         for e in data["config"]["engines"]}
+    s = summarize(data)
+    fails = [f for f in s["findings"] if f["kind"] == "fail"]
+    assert sorted(f["engines"] for f in fails) == [["box2d"], ["mujoco", "mujoco:rk4"]]
+    mj = next(f for f in fails if "mujoco" in f["engines"])
+    assert mj["sentence"].startswith("mujoco, mujoco:rk4 on free_fall") and "10× over" in mj["sentence"]
+    assert any("mujoco's quirk" in n for n in mj["notes"]) and any("rk4's quirk" in n for n in mj["notes"])
+    assert any(n.startswith("the bound: ") for n in mj["notes"])
+    assert not any("harmless" in n for f in s["findings"] for n in f["notes"])
+    assert [row["model"] for row in s["reference_only"]] == ["inertia"]
+    assert s["reference_only"][0]["why"] == "not a physics-engine model"
+    assert "inertia" not in [row["model"] for row in s["passes"]]
+    assert s["columns"][0]["family"] == "reference"
+    html = render_report(data, small_report.parent / "grouped").read_text()
+    assert 'id="reference-only"' in html and html.count("harmless note") >= 1  # in the model's section, folded
+
+
+def test_the_quick_run_is_a_stated_subset_chosen_by_a_rule(small_report: Path):
+    """Each engine keeps its default variant and its first error-controlled one, whatever engines are
+    registered; the others are left out, and the page's header says what the quick run leaves out."""
+    from comparisons.accuracy_ladder import is_error_controlled
+    from pbm.matrix import by_family, engine_labels
+    from reports.quick import quick_engines, sentences
+
+    labels = engine_labels()
+    kept, left = quick_engines(labels)
+    assert sorted(kept + left) == sorted(labels) and not set(kept) & set(left)
+    for fam, of in by_family(labels).items():
+        controlled = [v for v in of[1:] if is_error_controlled(v)]
+        assert [v for v in of if v in kept] == [of[0]] + controlled[:1], fam
+    assert quick_engines(["x", "x:a", "x:b", "y"]) == (["x", "y"], ["x:a", "x:b"])  # no variant controls errors
+    data = load_results(small_report / "results.json")
+    html = unescape((small_report / "index.html").read_text())
+    assert data["quick_subset"] and "Quick run: a stated subset of the full report." in html
+    for line in sentences(data["quick_subset"]):
+        assert line in html
