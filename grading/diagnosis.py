@@ -1,64 +1,88 @@
-"""Known mistakes: the lecture's models with one classic error each, to name what a student got wrong.
+"""The likely cause of lost points: the one mutant whose answers are the student's, on every case.
 
-Each model's spec lists its mistakes (:attr:`pbm.model.ModelSpec.mistakes`); each computes what a program
-with that error answers to a request (its values).  The
-grader runs them once per case (in the plan); when a student's values match one to round-off and the
-case lost points, the feedback says so: "your hovercraft matches the lecture's model with the drag
-added instead of subtracted".  A mistake that gives the right answer for a case (the drag's sign when
-nothing moves) is not reported for it.
+The plan holds, for every case, what each mutant of the model answers (:mod:`pbm.mutation`: the reference
+with one realistic mistake), grouped into the classes the rubric can tell apart (:class:`grading.plan.Cause`).
+A model that lost points is named a cause only when one class reproduces the student's answers within
+round-off (:mod:`grading.compare`) on **every** case of that model the student answered — the visible and
+the hidden ones, those with full marks included (a mistake that does not show on a case must leave its
+answer right there).  Otherwise the feedback says plainly that the cause was not identified, and shows the
+inputs (on a visible case), the first step where the answer leaves the lecture's scheme and the quantities
+that differ.  A correct submission loses nothing and is named nothing.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
+from pbm.protocol import Result
 
-from pbm import registry
-from pbm.protocol import Request
-
-Values = dict[str, Any]
+from . import compare
+from .plan import Cause, Plan, PlannedCase
 
 
-def _close(got: Values, want: Values) -> bool:
-    """Every key of ``want`` matches in ``got`` to 1e-9 relative, judged key by key (so a 1e-18 s
-    dilation excess is not drowned by a 1 s interval), with an absolute allowance of 1e-12 of the key's
-    largest value for round-off near zero."""
-    for key, w in want.items():
-        try:
-            a, b = np.asarray(got[key], dtype=float), np.asarray(w, dtype=float)
-        except (KeyError, TypeError, ValueError):
-            return False
-        if a.shape != b.shape:
-            return False
-        if not b.size:
-            continue
-        scale = float(np.max(np.abs(b)))
-        if not np.all(np.abs(a - b) <= 1e-9 * np.maximum(np.abs(a), np.abs(b)) + 1e-12 * scale):
-            return False
-    return True
+def _answer(result: Result) -> dict[str, Any]:
+    return {"values": result.values, "trajectory": result.trajectory}
 
 
-def predictions(request: Request, correct: Values) -> list[dict[str, Any]]:
-    """The mistakes that make a visible difference on this request: [{name, message, values}]."""
+def matching(cases: list[PlannedCase], answers: dict[str, dict[str, Any]], causes: list[Cause]) -> list[Cause]:
+    """The classes whose mutant reproduces every answered case (``answers``: case name → the student's)."""
+    answered = [c for c in cases if c.spec.name in answers]
     out = []
-    for m in registry.model(request.model).mistakes:
-        try:
-            vals = m.values(request)
-        except (ValueError, ZeroDivisionError, OverflowError):
-            continue
-        vals = {k: v for k, v in vals.items() if k in correct}
-        if not vals or not all(np.all(np.isfinite(np.asarray(v, dtype=float))) for v in vals.values()):
-            continue
-        if _close(correct, vals):
-            continue  # this mistake gives the right answer here: nothing to see
-        out.append({"name": m.name, "message": m.message, "values": vals})
+    for cause in causes:
+        key = cause.mutants[0]
+        if answered and all(compare.same(c, answers[c.spec.name], c.answer_of(key)) for c in answered):
+            out.append(cause)
     return out
 
 
-def match(values: Values, mistakes: list[dict[str, Any]]) -> dict[str, Any] | None:
-    """The first mistake whose values the student's match to round-off."""
-    for m in mistakes:
-        if _close(values, m["values"]):
-            return m
-    return None
+def _message(cause: list[Cause], hidden: bool) -> str:
+    sentences = [s for c in cause for s in (c.hidden if hidden else c.sentences)]
+    if len(sentences) == 1:
+        return sentences[0]
+    return ("your answers match each of these on every case (the rubric's cases cannot tell them apart): "
+            + "; or ".join(sentences))
+
+
+def not_identified(case: PlannedCase, graded: dict[str, Any], n_known: int) -> dict[str, Any]:
+    """What feedback says when no mutant matches: that, the inputs (visible cases), where the answer leaves
+    the lecture's scheme and which quantities differ."""
+    fid = graded.get("fidelity") or {}
+    differs = graded.get("differs") or []
+    where = None if case.spec.hidden else (fid.get("where") or graded.get("first_wrong"))
+    text = (f"the cause was not identified: your answers match none of the {n_known} mistakes the grader"
+            f" reproduces for the {case.model.replace('_', ' ')} model on every case")
+    if differs:
+        text += "; what differs from the lecture's scheme: " + ", ".join(d.replace("_", " ") for d in differs)
+    if where:
+        text += f"; first: {where}"
+    elif case.spec.hidden and fid.get("step") is not None:
+        text += f"; it first departs at sample step {fid['step']} of {case.request.steps}"
+    return {"name": None, "identified": False, "message": text}
+
+
+def name_causes(plan: Plan, graded: list[dict[str, Any]], outcomes: dict[str, Any]) -> None:
+    """Set each lost case's ``mistake`` (in place): the one class of mutants that reproduces the student's
+    answers on every answered case of the model, or "not identified" with what differs."""
+    by_name = {c.spec.name: c for c in plan.cases}
+    models: dict[str, list[PlannedCase]] = {}
+    for c in plan.cases:
+        models.setdefault(c.model, []).append(c)
+    for model, cases in models.items():
+        mine = [g for g in graded if g["model"] == model]
+        lost = [g for g in mine if g["score"] < g["max_score"] - 1e-12]
+        if not lost:
+            continue
+        answers = {g["name"]: _answer(outcomes[g["name"]]) for g in mine
+                   if g.get("status") == "ok" and isinstance(outcomes.get(g["name"]), Result)}
+        causes = plan.causes.get(model, [])
+        found = matching(cases, answers, causes) if answers else []
+        for g in lost:
+            case = by_name[g["name"]]
+            if g.get("status") != "ok":
+                continue  # no answer to explain: the message says why (a crash, a timeout, a bad output)
+            if found:
+                g["mistake"] = {"name": "+".join(op for c in found for op in c.operators), "identified": True,
+                                "operators": [op for c in found for op in c.operators],
+                                "message": _message(found, case.spec.hidden)}
+            else:
+                g["mistake"] = not_identified(case, g, len(causes))

@@ -16,7 +16,7 @@ from pbm.protocol import Result
 from . import __version__ as GRADER_VERSION
 from . import sandbox
 from .plan import Plan
-from .scoring import grade_case
+from .scoring import grade_cases
 from .submission import Submission, SubmissionEngine, fingerprint, locate
 
 
@@ -74,15 +74,11 @@ def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True,
             sub.close()
     else:
         by_key = {}
-    missing = PbmError(report["error"] or "not run")
-    multiple = plan.rubric.scoring.partial_credit_multiple
-    for case in plan.cases:
-        outcome = by_key.get(case.spec.name, missing)
-        half = by_key.get(case.spec.name + "@half") if case.half_request is not None else None
-        graded = grade_case(case, outcome, half, multiple)
-        if not case.spec.hidden and isinstance(outcome, Result) and outcome.trajectory:
+    report["cases"] = grade_cases(plan, by_key, PbmError(report["error"] or "not run"))
+    for graded in report["cases"]:
+        outcome = by_key.get(graded["name"])
+        if not graded["hidden"] and isinstance(outcome, Result) and outcome.trajectory:
             graded["_plot"] = outcome.trajectory  # for the page only, not stored
-        report["cases"].append(graded)
     report["score"] = sum(c["score"] for c in report["cases"])
     report["max_score"] = sum(c["max_score"] for c in report["cases"])
     report["execution_time"] = time.perf_counter() - t0

@@ -39,6 +39,7 @@ class _Suite:
         self.path = config.getoption("pbm_impl")
         self.plan = build(rubric)
         self._outcomes: dict[str, Any] | None = None
+        self._graded: dict[str, Any] | None = None
 
     def outcomes(self) -> dict[str, Any]:
         if self._outcomes is None:
@@ -53,6 +54,14 @@ class _Suite:
             self._outcomes = {k: r for (k, _), r in zip(keyed, results)}
         return self._outcomes
 
+    def graded(self) -> dict[str, Any]:
+        """Every case graded, with the likely causes named across the cases (grading.scoring.grade_cases)."""
+        if self._graded is None:
+            from grading.scoring import grade_cases
+
+            self._graded = {g["name"]: g for g in grade_cases(self.plan, self.outcomes())}
+        return self._graded
+
 
 class PbmCase(pytest.Item):
     def __init__(self, *, suite: _Suite, case: Any, **kw: Any) -> None:
@@ -61,12 +70,8 @@ class PbmCase(pytest.Item):
 
     def runtest(self) -> None:
         from grading.gradescope import _accuracy_output
-        from grading.scoring import grade_case
 
-        out = self.suite.outcomes()
-        name = self.case.spec.name
-        graded = grade_case(self.case, out[name], out.get(name + "@half"),
-                            self.suite.plan.rubric.scoring.partial_credit_multiple)
+        graded = self.suite.graded()[self.case.spec.name]
         if graded["score"] < graded["max_score"] - 1e-9:
             text = _accuracy_output({**graded, "hidden": False})
             if graded.get("fidelity"):

@@ -24,10 +24,11 @@ from comparisons import theory
 from comparisons.run import complete_record, record_for
 from pbm import registry
 from pbm import scenario as catalog
+from pbm.errors import PbmError
 from pbm.protocol import Result, Unsupported
 
-from . import constants, diagnosis, signature
-from .plan import FLOAT32, PlannedCase
+from . import compare, diagnosis, signature
+from .plan import FLOAT32, Plan, PlannedCase
 
 
 def credit(value: float, bound: float, multiple: float) -> float:
@@ -65,38 +66,6 @@ def accuracy(case: PlannedCase, result: Result, multiple: float) -> tuple[float,
         return 0.0, lines, rec
     share = case.spec.points / len(lines)
     return sum(share * ln["credit"] for ln in lines), lines, rec
-
-
-def _first_difference(key: str, a: np.ndarray, b: np.ndarray, bound: float,
-                      t: np.ndarray | None) -> tuple[str, str] | None:
-    """('position y at t = 0.001 s differs by 4.9e-06', 'position y') — the first sample (or entry)
-    beyond ``bound``, and what it is without its time and size (for a hidden case)."""
-    d = np.abs(a - b)
-    name = key.replace("_", " ")
-    if t is None:  # a value: a number, a vector, or a list of rows
-        flat = np.atleast_1d(d)
-        if flat.ndim == 1:
-            over = np.nonzero(flat > bound)[0]
-            if not len(over):
-                return None
-            i = int(over[0])
-            comp = f" {signature.COMPONENTS[i]}" if 1 < len(flat) <= 4 and key.startswith("final") else (
-                f"[{i}]" if len(flat) > 1 else "")
-            return f"{name}{comp} differs by {flat[i]:.3g}", f"{name}{comp}"
-        rows = flat.max(axis=1)
-        over = np.nonzero(rows > bound)[0]
-        if not len(over):
-            return None
-        i = int(over[0])
-        comp = signature.COMPONENTS[int(np.argmax(flat[i]))]
-        return f"{name}[{i}] {comp} differs by {rows[i]:.3g}", f"{name}[{i}] {comp}"
-    rows = d if d.ndim == 1 else d.max(axis=1)
-    over = np.nonzero(rows > bound)[0]
-    if not len(over):
-        return None
-    i = int(over[0])
-    comp = "" if d.ndim == 1 else f" {signature.COMPONENTS[int(np.argmax(d[i]))]}"
-    return f"{name}{comp} at t = {t[i]:.4g} s differs by {rows[i]:.3g}", f"{name}{comp}"
 
 
 def fidelity(case: PlannedCase, result: Result) -> dict[str, Any]:
@@ -139,34 +108,12 @@ def fidelity(case: PlannedCase, result: Result) -> dict[str, Any]:
         hidden = ("matches none of the schemes the slides present for it at this case's dt: "
                   + "; ".join(f"against {s.label}, {c['what']} departs first" for s, c in tried))
     return {"passed": False, "diff": cmp["diff"], "bound": cmp["bound"], "scheme": None, "message": message,
-            "hidden_message": hidden}
+            "hidden_message": hidden, "where": cmp["where"], "step": cmp["step"], "keys": cmp["keys"]}
 
 
 def _compare(case: PlannedCase, result: Result, ref: dict[str, Any]) -> dict[str, Any]:
-    """{diff, bound, where}: the largest difference from one scheme's answer, the round-off bound, and the
-    first sample (or entry) beyond it, None when there is none."""
-    vkeys, tkeys = registry.model(case.model).fidelity
-    pairs: list[tuple[str, Any, Any, bool]] = [(k, (result.trajectory or {}).get(k), (ref["trajectory"] or {})[k], True)
-                                               for k in tkeys]
-    pairs += [(k, result.values.get(k), ref["values"][k], False) for k in vkeys]
-    scale = max((float(np.max(np.abs(np.asarray(r, dtype=float)))) for _, _, r, _ in pairs if np.size(r)),
-                default=1.0)
-    bound = theory.roundoff(case.request.steps, scale)
-    t = case.request.sample_times()
-    worst, where = 0.0, None
-    for key, got, want, is_series in pairs:
-        a, b = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
-        if a.shape != b.shape:
-            n_got = len(got) if isinstance(got, list) else 0
-            return {"diff": None, "bound": bound,
-                    "where": f"{key} has {n_got} items where the scheme at this dt gives {len(b)}",
-                    "what": f"{key.replace('_', ' ')} (another number of items)"}
-        if not a.size:
-            continue
-        worst = max(worst, float(np.max(np.abs(a - b))))
-        if where is None:
-            where = _first_difference(key, a, b, bound, t if is_series else None)
-    return {"diff": worst, "bound": bound, "where": where and where[0], "what": where and where[1]}
+    """{diff, bound, where, what, step, keys}: the submission's answer against one scheme's (grading.compare)."""
+    return compare.difference(case, {"values": result.values, "trajectory": result.trajectory}, ref)
 
 
 def _failure(case: PlannedCase, exc: BaseException) -> dict[str, Any]:
@@ -184,7 +131,7 @@ def grade_case(case: PlannedCase, outcome: Result | BaseException, half: Result 
         "accuracy": {"points": 0.0, "max": spec.points, "checks": []},
         "fidelity": ({"points": 0.0, "max": spec.fidelity_points, "passed": False, "message": ""}
                      if case.time_stepped and spec.fidelity_points else None),
-        "signature": None, "first_wrong": None, "mistake": None, "constants": [], "wall_s": None,
+        "signature": None, "first_wrong": None, "differs": [], "mistake": None, "wall_s": None,
     }
     if isinstance(outcome, BaseException):
         out.update(_failure(case, outcome))
@@ -202,7 +149,6 @@ def grade_case(case: PlannedCase, outcome: Result | BaseException, half: Result 
         fid = fidelity(case, outcome)
         fid_ok = fid["passed"]
         out["fidelity"].update(fid, points=spec.fidelity_points if fid["passed"] else 0.0)
-    lost = pts < spec.points - 1e-12 or not fid_ok
     model = registry.model(case.model)
     if case.predictions and model.signature is not None:
         keys = model.signature.series
@@ -216,24 +162,36 @@ def grade_case(case: PlannedCase, outcome: Result | BaseException, half: Result 
                                     theory.roundoff(case.request.steps, scale))
             out["signature"] = sig.to_json()
     hidden_first = None
-    if pts < spec.points - 1e-12:
+    if pts < spec.points - 1e-12 or not fid_ok:
         t = case.request.sample_times()
-        out["first_wrong"] = (signature.first_wrong_series(model, outcome.trajectory, case.truth, t)
+        out["first_wrong"] = (signature.first_wrong_series(model, outcome.trajectory, case.truth, t,
+                                                           case.request.sample_steps())
                               or signature.first_wrong_value(model, outcome.values, case.truth))
         hidden_first = signature.first_wrong_hidden(model, outcome.trajectory, case.truth, t)
-    if lost:
-        m = diagnosis.match(outcome.values, case.mistakes)
-        if m is not None:
-            out["mistake"] = {"name": m["name"], "message": m["message"]}
-        else:  # a mistake's values use the request's constants: only without one can a constant be the cause
-            found = constants.findings(case, outcome)
-            out["constants"] = found
-            out["mistake"] = constants.as_mistake(found)
-        if out["mistake"] is not None and out["signature"] is not None:
-            out["signature"]["message"] = signature.explained(case.label, out["signature"])
+        # what differs from the lecture's scheme (the first scheme; fidelity already compared every one)
+        fid = out["fidelity"] or {}
+        out["differs"] = fid.get("keys") or _compare(case, outcome, case.reference)["keys"]
     if spec.hidden:
         out["hints"] = _hidden_hints(out, hidden_first)
     return _total(out)
+
+
+def grade_cases(plan: Plan, outcomes: dict[str, Result | BaseException], missing: BaseException | None = None,
+                names: set[str] | None = None) -> list[dict[str, Any]]:
+    """Every case of the plan (or those in ``names``) graded from the submission's ``outcomes`` (case name, or
+    name + '@half' → its result or why it has none), then each model's likely cause named across its cases
+    (:func:`grading.diagnosis.name_causes`)."""
+    multiple = plan.rubric.scoring.partial_credit_multiple
+    missing = missing or PbmError("not run")
+    graded = []
+    for case in plan.cases:
+        if names is not None and case.spec.name not in names:
+            continue
+        outcome = outcomes.get(case.spec.name, missing)
+        half = outcomes.get(case.spec.name + "@half") if case.half_request is not None else None
+        graded.append(grade_case(case, outcome, half, multiple))
+    diagnosis.name_causes(plan, graded, outcomes)
+    return graded
 
 
 def _hidden_hints(out: dict[str, Any], first: str | None) -> list[str]:

@@ -4,8 +4,10 @@ A first-order scheme's global error is dt·e₁(t) + O(dt²), with e₁ from the
 :func:`comparisons.theory.leading_error` and the scheme's local error coefficients
 (:data:`comparisons.theory.SCHEMES`).  Each model's spec gives every scheme's dt·e₁ at a request's sample
 times (:attr:`pbm.model.ModelSpec.signature`); :func:`analyse` compares a student's error with them (signed ratio, relative
-residual) and with the error at dt/2 (the observed order), and names the best match:
-"your free fall error has the sign and order of explicit Euler".
+residual) and with the error at dt/2 (the observed order), and says which it has:
+"your free fall error has the sign and order of explicit Euler's predicted error".  It is a measurement of
+the error, never the likely cause: that is named only by a mutant that reproduces the answers
+(:mod:`grading.diagnosis`).
 """
 
 from __future__ import annotations
@@ -20,13 +22,6 @@ from pbm.model import ModelSpec, Truth
 
 SCHEME_NAMES = {"semi_implicit_euler": "semi-implicit Euler", "explicit_euler": "explicit Euler",
                 "position_first_euler": "position-first Euler"}
-
-SCHEME_HINTS = {
-    "explicit_euler": "you move x with the velocity from before the step; the lecture updates v first"
-                      " (v ← v + a·dt) and then moves x with the new v (x ← x + v·dt)",
-    "position_first_euler": "you move x with the old velocity and then update v from the new position;"
-                            " the lecture updates v first and then moves x with the new v",
-}
 
 MATCH_RESIDUAL = 0.25  # relative residual below which an error "has the signature" of a scheme
 TIE = 0.01  # schemes whose predictions differ by less than this (relative) are indistinguishable here
@@ -111,34 +106,21 @@ def analyse(label: str, keys: tuple[str, ...], err: dict[str, np.ndarray], preds
             msg = (f"your {label} error has the sign and size of semi-implicit Euler, the lecture's scheme"
                    f" ({ratio:.3f} × its predicted error{order_txt})")
         else:
-            msg = (f"your {label} error has the sign and order of {name} ({ratio:.3f} × its predicted error"
-                   f"{order_txt}), not the lecture's semi-implicit Euler: {SCHEME_HINTS[best]}")
+            msg = (f"your {label} error has the sign and size of {name}'s predicted error ({ratio:.3f} × it"
+                   f"{order_txt}), not of the lecture's semi-implicit Euler")
         return Signature(best, ties, ratio, residual, order, False, msg)
     semi = fits.get("semi_implicit_euler")
-    sign = ""
-    if semi is not None and semi[0] < -0.5:
-        sign = "; it has the opposite sign of semi-implicit Euler's"
-    size = float(np.linalg.norm(E)) / float(np.linalg.norm(Pb))
-    how = (f"your error is {size:.3g} × the size it predicts" if size > 2 or size < 0.5
-           else f"{residual:.0%} off")
-    msg = (f"your {label} error matches none of semi-implicit, explicit or position-first Euler"
-           f" (closest: {SCHEME_NAMES[best]}; {how}{order_txt}){sign}")
+    sign, how = "", ""
+    if semi is not None:
+        size = float(np.linalg.norm(E)) / float(np.linalg.norm(semi[2]))
+        how = f" (it is {size:.3g} × the size of semi-implicit Euler's predicted error{order_txt})"
+        if semi[0] < -0.5:
+            sign = "; it has the opposite sign of semi-implicit Euler's"
+    msg = (f"your {label} error is not the first-order error of semi-implicit, explicit or position-first Euler"
+           f"{how}{sign}")
     if order is not None and order < 0.5:
-        msg += "; an error that does not shrink with dt points to a modelling mistake (a force, a sign, a" \
-               " constant), not to the integrator"
+        msg += "; it does not shrink with dt"
     return Signature(None, [], ratio, residual, order, False, msg)
-
-
-def explained(label: str, sig: dict[str, Any]) -> str:
-    """A signature's message once the likely cause is known (a recognised mistake, a constant): an error that
-    matches none of the Euler variants is that cause's, not an integrator's, so no "closest" scheme is named."""
-    if sig.get("best") is not None or sig.get("exact"):
-        return sig["message"]
-    order = sig.get("order")
-    order_txt = f", observed order {abs(order) if abs(order) < 0.005 else order:.2f} from dt and dt/2" \
-        if order is not None else ""
-    return (f"your {label} error matches none of semi-implicit, explicit or position-first Euler{order_txt}:"
-            " the error comes from the likely cause named here, not from the integrator")
 
 
 # -- where it first goes wrong ----------------------------------------------------------------------
@@ -214,14 +196,16 @@ def _subject(found: dict[str, Any]) -> tuple[str, str]:
     return found["key"].replace("_", " "), ("it" if j is None else f"its {COMPONENTS[j]} component")
 
 
-def first_wrong_series(spec: ModelSpec, traj: dict[str, Any] | None, truth: Truth, t: np.ndarray) -> str | None:
-    """'velocity goes wrong first: at t = … its y component is …' — the earliest sample whose error
-    exceeds that time's bound (:func:`first_wrong`), or None if none does."""
+def first_wrong_series(spec: ModelSpec, traj: dict[str, Any] | None, truth: Truth, t: np.ndarray,
+                       steps: list[int] | None = None) -> str | None:
+    """'velocity goes wrong first: at step 1200 (t = 1.2 s) its y component is …' — the earliest sample whose
+    error exceeds that time's bound (:func:`first_wrong`), or None if none does."""
     found = first_wrong(spec, traj, truth, t)
     if found is None:
         return None
     name, subject = _subject(found)
-    return (f"{name} goes wrong first: at t = {found['t']:.4g} s {subject} is {found['got']:.6g}, the truth"
+    when = f"step {steps[found['index']]} (t = {found['t']:.4g} s)" if steps is not None else f"t = {found['t']:.4g} s"
+    return (f"{name} goes wrong first: at {when} {subject} is {found['got']:.6g}, the truth"
             f" {found['want']:.6g} (error {found['error']:.3g} > bound {found['bound']:.3g} at that time)")
 
 

@@ -14,11 +14,10 @@ import numpy as np
 
 from comparisons import theory
 from comparisons.criteria import criterion, traj_array
+from pbm import mutation
 from pbm.model import (
-    Constant,
     DocExample,
     Metric,
-    Mistake,
     ModelSpec,
     ParamSpec,
     Plot,
@@ -29,7 +28,7 @@ from pbm.model import (
 )
 from pbm.protocol import Request
 
-from .common import arr, explicit_euler_particles, list_err, positive
+from .common import EULER_SITES, GRAVITY_WRITTEN, SAMPLE_TIMES, list_err, positive
 
 VEC3 = (3,)
 
@@ -61,6 +60,53 @@ def bounce_events(params: dict, n: int) -> tuple[list[float], list[tuple[float, 
     return impacts, apexes
 
 
+def lecture_impacts(params: dict, dt: float, steps: int, n: int) -> tuple[list[float], list[bool]]:
+    """The first ``n`` impact times (s) of the slides' semi-implicit Euler with ``CParticle::simulate``'s
+    bounce, in exact rational arithmetic, and for each whether rounding could move it by a step.
+
+    Between impacts the step is v ← v + g·dt, y ← y + v·dt, so j steps after a state (y₀, v₀) the height is
+    y_j = y₀ + dt·(j·v₀ + g·dt·j(j+1)/2) exactly: the impact is the first j with y_j < 0 (the root of that
+    quadratic, then checked exactly), recorded at its step's time k·dt; then y ← −e·y and vy ← −e·vy.  The
+    inputs are taken as the doubles they are (exact binary fractions).  A double-precision run rounds each
+    y_j by at most the run's rounding allowance δ = 4ε·steps·scale (comparisons.theory); where the y of the
+    step before or of the impact step lies within δ of the ground, that impact may be recorded a step either
+    side (``ambiguous``), and the later ones with it.  The lying-on-the-ground rule of the protocol (a ball
+    at rest on y = 0 makes no impact) ends the list."""
+    from fractions import Fraction as F
+
+    g, e, h = F(float(params["g"][1])), F(float(params["restitution"])), F(float(dt))
+    y, v = F(float(params["x0"][1])), F(float(params["v0"][1]))
+    scale = max(abs(float(y)), 1.0) + float(params["v0"][1]) ** 2 / max(-float(g), 1e-300) + 1.0
+    delta = theory.roundoff(steps, scale)
+    times: list[float] = []
+    ambiguous: list[bool] = []
+    k = 0
+    while len(times) < n:
+        if y <= 0 and v == 0:
+            break  # lying on the ground: no further impact
+        def height(j: int, y: F = y, v: F = v) -> F:  # the closed form above
+            return y + h * (j * v + g * h * j * (j + 1) / 2)
+
+        a, b, c = float(g * h * h / 2), float(h * (v + g * h / 2)), float(y)  # y_j = a·j² + b·j + c
+        disc = b * b - 4 * a * c
+        j = max(1, math.floor((-b - math.sqrt(disc)) / (2 * a)) if disc > 0 and a < 0 else 1)
+        while j > 1 and height(j - 1) < 0:
+            j -= 1
+        while height(j) >= 0:
+            j += 1
+        k += j
+        if k > steps:
+            break
+        y_j, v_j = height(j), v + j * g * h
+        ambiguous.append(abs(float(y_j)) <= delta or abs(float(height(j - 1))) <= delta
+                         or (bool(ambiguous) and ambiguous[-1]))
+        times.append(k * float(dt))
+        y, v = -e * y_j, (-e * v_j if v_j < 0 else v_j)
+        if v_j >= 0:
+            break  # the slides turn vy only when falling: no impact recorded, the protocol's rule
+    return times, ambiguous
+
+
 def bounce_truth(req: Request) -> Truth:
     """Apex heights e^(2k)·v₁²/(2g) and impact times t₁, tₖ₊₁ = tₖ + 2eᵏv₁/g (:func:`bounce_events`), each
     listed where an implementation within the tolerance has certainly recorded it by the end of the run."""
@@ -84,9 +130,16 @@ def bounce_truth(req: Request) -> Truth:
     # (≤ (v₁ + g·dt)·dt in position) and the rebound speed is off by ≤ g·dt; each moves the next apex
     # by ≤ (v₁ + g·dt)·dt.  Over k bounces: 2k·(v₁ + g·dt)·dt.
     reach = v1 + g * dt
+    steps_times, ambiguous = lecture_impacts(p, dt, req.steps, int(p["n_apex"]))
     return Truth(
-        values={"apex_heights": listed, "impact_times": impacts},
+        values={"apex_heights": listed, "impact_times": impacts, "lecture_impact_times": steps_times},
         tolerances={
+            "impact_step_error_max": Tolerance(
+                (1.5 if any(ambiguous) else 0.5) * dt,
+                "the lecture's scheme records each impact at the step after its discrete flight crosses y = 0"
+                " (found exactly: between impacts y_j = y₀ + dt·(j·v₀ + g·dt·j(j+1)/2)), so an impact time is"
+                " that step's k·dt: any other step is ≥ dt off" + (
+                    "; one step either side where rounding could move the crossing" if any(ambiguous) else "")),
             "apex_height_error_max": Tolerance(
                 2 * len(listed) * reach * dt,
                 "≤ 2k·(v₁ + g·dt)·dt after k bounces: a first-order contact finds the impact up to one step late,"
@@ -98,61 +151,6 @@ def bounce_truth(req: Request) -> Truth:
                 " error (≤ g·dt per bounce, compounding: ≤ k·g·dt after k bounces) lengthens flight k"
                 " by ≤ 2k·dt; Σ (dt + 2k·dt) over k < n ≤ n(n+1)·dt"),
         })
-
-
-def _explicit_bounce(req: Request) -> dict:
-    _x, _v, apexes, impacts = explicit_euler_particles(req, bounce=True)
-    n = req.params["n_apex"]
-    return {"apex_heights": apexes[:n], "impact_times": impacts[:n]}
-
-
-def slides_bounce(req: Request, reflect: bool = True, twice: bool = False, params: dict | None = None) -> dict:
-    """The slides' semi-implicit Euler with ``CParticle::simulate``'s bounce (values only), as the protocol
-    records apexes and impacts (the reference's rules, "lying on the ground" included); ``reflect=False`` leaves y below the ground at an impact (only vy is
-    turned), ``twice`` scales the rebound by e a second time, ``params`` replace the request's."""
-    p, dt = params or req.params, req.dt
-    x, v = [float(c) for c in p["x0"]], [float(c) for c in p["v0"]]
-    g, e = [float(c) for c in p["g"]], float(p["restitution"])
-    apexes, impacts = [], []
-    top, prev_vy = x[1], v[1]
-    for k in range(1, req.steps + 1):
-        lying = x[1] <= 0 and v[1] == 0  # the protocol's rule: a flip of a ball lying on the ground is no impact
-        v = [v[0] + g[0] * dt, v[1] + g[1] * dt, v[2] + g[2] * dt]
-        x = [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt]
-        flipped = False
-        if x[1] < 0:
-            if reflect:
-                x[1] = -e * x[1]
-            if v[1] < 0:
-                v[1] = -e * v[1]
-                if twice:
-                    v[1] = e * v[1]
-                flipped = True
-        if flipped and not lying:
-            impacts.append(k * dt)
-        if prev_vy > 0 >= v[1] and impacts:
-            apexes.append(top)
-        top = x[1] if flipped else max(top, x[1])
-        prev_vy = v[1]
-    n = p["n_apex"]
-    return {"apex_heights": apexes[:n], "impact_times": impacts[:n], "final_position": x, "final_velocity": v}
-
-
-def _single(name: str, index: int | None = None):
-    """The slides' bounce with the request's ``name`` (component ``index``) in single precision."""
-    def values(req: Request) -> dict:
-        p = dict(req.params)
-        if index is None:
-            x = float(p[name])
-            p[name] = float(np.float32(x))
-            changed = p[name] != x
-        else:
-            vec = [float(c) for c in p[name]]
-            changed = float(np.float32(vec[index])) != vec[index]
-            vec[index] = float(np.float32(vec[index]))
-            p[name] = vec
-        return slides_bounce(req, params=p) if changed else {}
-    return values
 
 
 # -- hard cases: a ball coming to rest, a ball that must not tunnel ------------------------------------
@@ -250,6 +248,9 @@ class BouncingBall(ModelSpec):
         Metric("impact_time_error_max", "s", "max over impacts of |tₙ − tₙ,true|",
                lambda i: list_err(i.values.get("impact_times"), i.truth.values["impact_times"]),
                value_keys=("impact_times",)),
+        Metric("impact_step_error_max", "s", "max over impacts of |tₙ − tₙ,lecture|: each impact at the step where"
+               " the lecture's semi-implicit Euler with the slides' bounce records it",
+               lambda i: list_err(i.values.get("impact_times"), i.truth.values["lecture_impact_times"])),
     )
     primary = ("apex_height_error_max", 1e-3)
     plot = Plot("position", "height of the lowest point (m)", index=1, hlines="apex_heights",
@@ -257,24 +258,22 @@ class BouncingBall(ModelSpec):
     schemes = (Scheme("semi_implicit_euler", "the slides' semi-implicit Euler with CParticle::simulate's bounce"
                                              " (§1.3)"),)
     fidelity = (("apex_heights", "impact_times", "final_position", "final_velocity"), ("position", "velocity"))
-    mistakes = (
-        Mistake("explicit_euler",
-                "your bounces match explicit Euler (x moved with the velocity from before the step); the"
-                " lecture updates v first and then moves x with the new v", _explicit_bounce),
-        Mistake("no_reflection",
-                "your bounces match the slides' bounce without its reflection of y: when y < 0, also set"
-                " y ← −e·y (the ball is put back above the ground), not only vy ← −e·vy",
-                lambda r: slides_bounce(r, reflect=False)),
-        Mistake("restitution_twice",
-                "your bounces rebound at e²·v: the restitution is applied twice at each impact; apply it once,"
-                " vy ← −e·vy", lambda r: slides_bounce(r, twice=True)),
-        Mistake("single_precision_restitution",
-                "your bounces match the slides' with e rounded to single precision (a float restitution): a"
-                " constant stored in single precision keeps 7 digits: use double", _single("restitution")),
-        Mistake("single_precision_g",
-                "your bounces match the slides' with g rounded to single precision (a float g): a constant"
-                " stored in single precision keeps 7 digits: use double", _single("g", 1)),
+    # -- mistake operators (pbm.mutation) --
+    sites = (
+        *EULER_SITES,
+        mutation.choice("bounce.reflect", "the reflection of y", "if y < 0 then y ← −e·y",
+                        ("kept", "without the reflection of y (the ball left below the ground)"),
+                        ("no_e", "with y reflected without e (y ← −y)")),
+        mutation.choice("bounce.rebound", "the rebound", "if vy < 0 then vy ← −e·vy (e once per impact)",
+                        ("twice", "with the restitution applied twice at an impact (vy ← e²·|vy|)"),
+                        ("no_e", "with the rebound without e (vy ← −vy)")),
+        mutation.index("bounce.impact_time", "each impact time", "the impact found in step k is at t = k·dt (the"
+                       " time after the step)"),
     )
+    constants = {"g": ("g", "m/s²"), "restitution": ("e", "")}
+    constants_written = (*GRAVITY_WRITTEN,
+                         mutation.Written("restitution", 0.9, "e = 0.9", "the slides' CParticle::simulate"))
+    informational = SAMPLE_TIMES
     hard_cases = {"bounce_rest": bounce_rest, "tunnelling": tunnelling}
     example = DocExample("bouncing_ball", 0.02, 0.3, {"x0": [0.0, 0.05, 0.0], "n_apex": 2})
     doc = """\
@@ -300,65 +299,6 @@ values: `apex_heights`, `impact_times` (the first `n_apex` of each; fewer if the
 
     def sizes(self, request: Request) -> dict[str, int]:
         return {**super().sizes(request), "apex": int(request.params["n_apex"])}
-
-    def constants(self, request: Request, values, trajectory) -> list[Constant]:
-        """g from the velocity's slope between bounces, e from the rebound speeds (or the apex ratios).
-
-        Between impacts vy gains g·dt every step exactly, in the slides' bounce whatever the Euler
-        variant: over a sample interval of s steps the slope is g up to the rounding of its two ends,
-        2·roundoff(s, scale)/(s·dt); the median over the intervals leaves out those with an impact.  At an
-        impact at step k (the answer's own impact time) the slides set vy ← −e·vy after the step's
-        gravity: from the samples a < k ≤ b around it, vy before = vy(a) + g(k − a)dt and after =
-        vy(b) − g(b − k)dt, exact but for the same rounding (and g's), relative to the speed.  Without a
-        trajectory, e² is the ratio of the first two apexes, each within the truth's bound 2(n+1)·v₁·dt.
-        """
-        p, dt = request.params, request.dt
-        g_req, e_req = float(p["g"][1]), float(p["restitution"])
-        _g, v1, _E0, _t = bounce_numbers(request)
-        scale = max(float(p["x0"][1]) + float(p["v0"][1]) ** 2 / (2 * _g), v1, 1.0)
-        steps = request.sample_steps()
-        out: list[Constant] = []
-        vel = arr((trajectory or {}).get("velocity", []))
-        impacts = [float(t) for t in values.get("impact_times", []) or []]
-        if vel.shape == (len(steps), 3) and len(steps) > 2:
-            vy = vel[:, 1]
-            slopes = [(vy[i + 1] - vy[i]) / ((b - a) * dt) for i, (a, b) in enumerate(zip(steps[:-1], steps[1:]))]
-            g_est = float(np.median(slopes))
-            stride = max(b - a for a, b in zip(steps[:-1], steps[1:]))
-            tol_g = 2 * theory.roundoff(stride, scale) / dt
-            out.append(Constant("g", "g", "m/s²", g_est, g_req, tol_g,
-                                "vy gains g·dt per step exactly between impacts: 2·roundoff(s, scale)/(s·dt) for an"
-                                " interval of s steps", "from the slope of your velocity between bounces",
-                                "read g from the request", param="g", index=1))
-            ks = [round(t / dt) for t in impacts if abs(t / dt - round(t / dt)) < 1e-6]
-            est, tols = [], []
-            for k in ks:
-                i = next((i for i in range(len(steps) - 1) if steps[i] < k <= steps[i + 1]), None)
-                if i is None or sum(steps[i] < j <= steps[i + 1] for j in ks) != 1:
-                    continue
-                a, b = steps[i], steps[i + 1]
-                before, after = vy[i] + g_est * (k - a) * dt, vy[i + 1] - g_est * (b - k) * dt
-                if not before < 0 <= after:
-                    continue
-                est.append(-after / before)
-                tols.append((2 * theory.roundoff(b - a, scale) + tol_g * (b - a) * dt) * (1 + e_req) / -before)
-            if est:
-                out.append(Constant("restitution", "e", "", float(np.median(est)), e_req, max(tols),
-                                    "the slides' vy ← −e·vy is exact but for the rounding of the samples around the"
-                                    " impact and of g, relative to the impact speed",
-                                    "from your rebound speeds", "read the restitution e from the request",
-                                    param="restitution"))
-                return out
-        apex = [float(h) for h in values.get("apex_heights", []) or []]
-        if len(apex) >= 2 and apex[0] > 0 and apex[1] >= 0:
-            e2 = apex[1] / apex[0]
-            bound0, bound1 = 2 * v1 * dt, 4 * v1 * dt
-            tol = (bound1 + e2 * bound0) / apex[0] / (2 * max(e_req, 1e-12))
-            out.append(Constant("restitution", "e", "", math.sqrt(e2), e_req, tol,
-                                "e² = h₂/h₁, each apex within the truth's bound 2(n+1)·v₁·dt",
-                                "from your apex ratios", "read the restitution e from the request",
-                                param="restitution"))
-        return out
 
     def validate(self, params: dict) -> None:
         """The ground y = 0 is below the ball and gravity pulls towards it."""

@@ -10,7 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm import mutation
+from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth
 from pbm.protocol import Request
 
 from .common import positive, vec_err
@@ -25,11 +26,14 @@ def center_of_mass_truth(req: Request) -> Truth:
     scale = max(abs(float(c)) for pos in p["positions"] for c in pos)
     return Truth(values={"center_of_mass": com, "total_mass": float(total)},
                  tolerances={"com_error": Tolerance(8 * np.finfo(float).eps * max(scale, 1.0) * len(ms),
-                                                    "a weighted mean in double precision: a few ulps per term")})
+                                                    "a weighted mean in double precision: a few ulps per term"),
+                             "total_mass_rel_error": Tolerance(2 * len(ms) * np.finfo(float).eps,
+                                                               "a sum of n doubles: n roundings, and the truth's own")})
 
 
-def _unweighted_com(req: Request) -> dict[str, Any]:
-    return {"center_of_mass": np.mean(np.asarray(req.params["positions"], dtype=float), axis=0).tolist()}
+def _total_mass_error(i) -> float:
+    got, want = float(i.values.get("total_mass", float("nan"))), float(i.truth.values["total_mass"])
+    return abs(got - want) / want
 
 
 class CenterOfMass(ModelSpec):
@@ -47,12 +51,18 @@ class CenterOfMass(ModelSpec):
         Metric("com_error", "m", "|c − c_true|",
                lambda i: vec_err(i.values.get("center_of_mass"), i.truth.values["center_of_mass"]),
                value_keys=("center_of_mass",), mode="abs"),
+        Metric("total_mass_rel_error", "1", "|m − m_true| / m_true", _total_mass_error, value_keys=("total_mass",),
+               mode="rel"),
     )
     primary = None
     engine_note = "not a physics-engine model: the centre of mass is a weighted mean, Σcᵢmᵢ/Σmᵢ"
-    mistakes = (
-        Mistake("unweighted_com", "your centre of mass is the plain mean of the positions:"
-                " weight each position by its mass, c = Σ mᵢcᵢ / Σ mᵢ", _unweighted_com),
+    # -- mistake operators (pbm.mutation) --
+    sites = (
+        mutation.choice("com.weights", "the weights", "c = Σ mᵢcᵢ / Σ mᵢ: each position weighted by its mass",
+                        ("count", "with every position weighted 1 (the plain mean of the positions)")),
+        mutation.choice("com.divide", "the divisor", "c = Σ mᵢcᵢ / Σ mᵢ",
+                        ("count", "with Σ mᵢcᵢ divided by the number of masses instead of their total"),
+                        ("none", "with Σ mᵢcᵢ not divided by Σ mᵢ (a total, not the centre)")),
     )
     example = DocExample("center_of_mass", None, None)
     doc = """\

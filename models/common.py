@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 
 from comparisons import theory
-from pbm.model import Constant, Metric, ParamSpec, Tolerance
+from pbm import mutation
+from pbm.model import Metric, ParamSpec, Tolerance
 
 NAN = float("nan")
 
@@ -101,43 +102,29 @@ def first_order_sample_bounds(e1_norms: np.ndarray, dt: float, steps: int, scale
     return theory.REMAINDER_ALLOWANCE * running * dt + theory.roundoff(steps, scale)
 
 
-# -- constants read back from an implementation's own answer (ModelSpec.constants) ---------------------------
+# -- mistake operators' sites the particle models share (pbm.mutation) --------------------------------------
 
-def gravity_constants(estimate: Any, g: Any, tolerance: float, why: str, source: str) -> list[Constant]:
-    """One :class:`~pbm.model.Constant` per component of g (written ``g`` for the y component of a
-    gravity along y, ``g_x``, ``g_y``, ``g_z`` otherwise)."""
-    est, want = arr(estimate), arr(g)
-    along_y = want[0] == 0 and want[2] == 0
-    return [Constant("g", "g" if (along_y and i == 1) else f"g_{'xyz'[i]}", "m/s²", float(est[i]), float(want[i]),
-                     tolerance, why, source, "read g from the request", param="g", index=i) for i in range(3)]
+#: semi-implicit Euler on a particle (reference_impl.particles): the update order and the gravity term
+EULER_SITES = (
+    mutation.choice("euler.update", "the update order", "v ← v + g·dt, then x ← x + v·dt with the new v",
+                    ("explicit", "with x moved by the velocity from before the step (explicit Euler)")),
+    mutation.term("euler.gravity", "the g·dt of the velocity update", "v ← v + g·dt"),
+)
 
+#: the slides' kinematic closed form (§1.2): the ½ of ½gt² and the elapsed time
+KINEMATIC_SITES = (
+    mutation.factor("kinematic.half", "the ½ of ½·g·t²", "s(t) = s₀ + v₀·t + ½·g·t²", 0.5),
+    mutation.index("kinematic.time", "the elapsed time t", "t = k·dt after k steps (the time after the step)",
+                   early="one step behind (the time before the step)", late="one step ahead"),
+)
 
-def linear_response(y: Any, s: int, dt: float, scale: float) -> tuple[float, float, float, float] | None:
-    """(rate, δrate, forcing, δforcing) of three samples y₀, y₁, y₂ taken s steps apart of the recurrence
-    y ← y + dt·(forcing − rate·y) (Euler on y' = forcing − rate·y: drag on a velocity, on ω), or None
-    where the samples do not move enough to tell.
+#: the trajectory's sample times: not graded (rule 11 of pbm.model)
+SAMPLE_TIMES = {"t": "the sample times k·dt are the request's own; every series is compared at them"}
 
-    Over s steps y₁ = a·y₀ + b exactly, with a = r^s, r = 1 − rate·dt and b = forcing·dt·Σ_{j<s} r^j, so
-    a = (y₂ − y₁)/(y₁ − y₀) and b = y₁ − a·y₀ are exact but for rounding.  δ: each sample difference carries
-    at most the rounding of its s steps, roundoff(s, scale) (4 ε per step), propagated through a, b, r and
-    the sum to first order.
-    """
-    y0, y1, y2 = (float(c) for c in y)
-    d0, d1 = y1 - y0, y2 - y1
-    delta = theory.roundoff(s, scale)
-    if not (math.isfinite(d0) and math.isfinite(d1)) or abs(d0) <= 8 * delta or d1 / d0 <= 0:
-        return None
-    a = d1 / d0
-    da = 2 * delta * (1 + abs(a)) / abs(d0)
-    r = a ** (1.0 / s)
-    dr = da * r / (s * a)
-    rate, drate = (1 - r) / dt, dr / dt
-    total = float(s) if a == 1 else (1 - a) / (1 - r)  # Σ_{j<s} r^j
-    b = y1 - a * y0
-    db = da * abs(y0) + delta
-    forcing = b / (dt * total)
-    dforcing = db / (dt * total) + abs(forcing) * (s * (s - 1) / 2) * dr / total
-    return rate, drate, forcing, dforcing
+#: the constants of a particle under gravity a program might hard-code, and the course's own value (its C++ code)
+GRAVITY = {"g": ("g", "m/s²")}
+GRAVITY_WRITTEN = (mutation.Written("g", [0.0, -10.0, 0.0], "g = −10 m/s²", "the course's C++ code"),
+                   mutation.Written("g", [0.0, -9.81, 0.0], "g = −9.81 m/s²", "the textbooks"))
 
 
 def finite_all(x: Any) -> bool:
@@ -160,34 +147,3 @@ def nonnegative(unit: str, doc: str, **kw: Any) -> ParamSpec:
 
 def isnan(x: float) -> bool:
     return isinstance(x, float) and math.isnan(x)
-
-
-def explicit_euler_particles(req: Any, bounce: bool = False) -> tuple[np.ndarray, np.ndarray, list, list]:
-    """Explicit Euler (x moved with the old v) on the request's particles, optionally with the slides'
-    bounce: (x, v, apex heights, impact times) — what a program making that mistake answers."""
-    p = req.params
-    if "initial_velocities" in p:
-        v = np.array(p["initial_velocities"], dtype=float)
-        x = np.tile(np.asarray(p["x0"], dtype=float), (len(v), 1))
-    else:
-        x, v = np.array([p["x0"]], dtype=float), np.array([p["v0"]], dtype=float)
-    g, dt = np.asarray(p["g"], dtype=float), req.dt
-    apexes, impacts = [], []
-    top, prev_vy = x[0, 1], v[0, 1]
-    for k in range(1, req.steps + 1):
-        x = x + v * dt
-        v = v + g * dt
-        if bounce:
-            hit = False
-            if x[0, 1] < 0:
-                x[0, 1] *= -p["restitution"]
-                if v[0, 1] < 0:
-                    v[0, 1] *= -p["restitution"]
-                    hit = True
-            if hit:
-                impacts.append(k * dt)
-            if prev_vy > 0 >= v[0, 1] and impacts:
-                apexes.append(top)
-            top = x[0, 1] if hit else max(top, x[0, 1])
-            prev_vy = v[0, 1]
-    return x, v, apexes, impacts

@@ -9,12 +9,12 @@ compute these too (from a collision shape and a mass), so engines run this model
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm import mutation
+from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth
 from pbm.protocol import Request
 
 from .common import arr, positive
@@ -78,25 +78,40 @@ def _rel_error_max(i) -> float:
         return float("nan")
 
 
-# -- mistakes: one shape's formula mixed up with another's -----------------------------------------------
+# -- mistake operators: one shape's formula mixed up with another's (pbm.mutation) ------------------------
 
-def _for_shape(shape: str, fn: Callable[[dict], list[float]]) -> Callable[[Request], dict[str, Any]]:
-    """A mistake that only shows on ``shape`` (other shapes: no values, nothing to recognise)."""
-    def values(req: Request) -> dict[str, Any]:
-        if req.params["shape"] != shape:
-            return {}
-        return {"inertia_diagonal": fn(req.params)}
-    return values
-
-
-def _cyl_third(p: dict) -> list[float]:
-    m, r, h = p["mass"], p["radius"], p["length"]
-    return [m * r * r / 4 + m * h * h / 3] * 2 + [m * r * r / 2]
-
-
-def _cyl_rod_only(p: dict) -> list[float]:
-    m, r, h = p["mass"], p["radius"], p["length"]
-    return [m * h * h / 12] * 2 + [m * r * r / 2]
+SITES = (
+    mutation.choice("inertia.cylinder", "the cylinder's moments", "I_xx = I_yy = ¼·m·r² + 1/12·m·l², I_zz = ½·m·r²",
+                    ("third", "with 1/3·m·l² (a rod about its end) in place of 1/12·m·l²"),
+                    ("no_radius", "without the ¼·m·r² of I_xx = I_yy"),
+                    ("half", "with ½·m·r² (I_zz, about the symmetry axis) about every axis")),
+    mutation.choice("inertia.sphere", "the solid sphere's moment", "I = 2/5·m·r²",
+                    ("shell", "with the spherical shell's 2/3·m·r²")),
+    mutation.choice("inertia.shell", "the spherical shell's moment", "I = 2/3·m·r²",
+                    ("solid", "with the solid sphere's 2/5·m·r²")),
+    mutation.choice("inertia.box", "the box's moments", "I_xx = m(b² + c²)/12, I_yy = m(a² + c²)/12,"
+                    " I_zz = m(a² + b²)/12 for edges a, b, c along x, y, z",
+                    ("third", "with m(b² + c²)/3 (about an edge) in place of /12"),
+                    ("swapped_xz", "with I_xx and I_zz exchanged")),
+    mutation.choice("inertia.rod", "the rod's moment", "I = 1/12·m·l² about its centre",
+                    ("end", "with 1/3·m·l², the moment about its end")),
+    mutation.choice("inertia.capsule", "the capsule's moments", "I_xx = m_c(r²/4 + l²/12) + m_s(2/5·r² + l²/4 +"
+                    " 3l·r/8), I_zz = m_c·r²/2 + 2/5·m_s·r² (cylinder and caps, the caps moved by the parallel-axis"
+                    " theorem)", ("no_caps", "without the caps (the cylinder's moments with the whole mass)"),
+                    ("no_offset", "with the caps' moments about their own centre (no parallel-axis term)")),
+    mutation.choice("inertia.disc", "the disc's moments", "I_zz = ½·m·r², I_xx = I_yy = ¼·m·r²",
+                    ("ring", "with the thin ring's moments (m·r², ½·m·r²)"),
+                    ("in_plane_zero", "with the moments about the axes in its plane 0 (they are I_zz/2: the"
+                                      " perpendicular-axis theorem)")),
+    mutation.choice("inertia.ring", "the ring's moments", "I_zz = m·r², I_xx = I_yy = ½·m·r²",
+                    ("disc", "with the disc's moments (½·m·r², ¼·m·r²)"),
+                    ("in_plane_zero", "with the moments about the axes in its plane 0 (they are I_zz/2: the"
+                                      " perpendicular-axis theorem)")),
+    mutation.choice("inertia.rectangle", "the rectangle's moments", "I_xx = m·b²/12, I_yy = m·a²/12,"
+                    " I_zz = m(a² + b²)/12 for sides a along x, b along y",
+                    ("in_plane_zero", "with the moments about the axes in its plane 0 (I_xx = ∫y² dm, I_yy = ∫x² dm)"),
+                    ("sides_swapped", "with I_xx = m·a²/12 and I_yy = m·b²/12 (the sides exchanged)")),
+)
 
 
 class Inertia(ModelSpec):
@@ -123,35 +138,8 @@ class Inertia(ModelSpec):
     )
     primary = None
     engine_note = None  # engines compute a shape's inertia: they run this model
-    mistakes = (
-        Mistake("cylinder_third", "your cylinder uses 1/3·m·l² (a rod about its end); about the centre the slides"
-                " give I_xx = I_yy = ¼·m·r² + 1/12·m·l²", _for_shape("cylinder", _cyl_third)),
-        Mistake("cylinder_rod", "your cylinder's I_xx = I_yy lacks the ¼·m·r² term: the slides give"
-                " ¼·m·r² + 1/12·m·l²", _for_shape("cylinder", _cyl_rod_only)),
-        Mistake("cylinder_half", "your cylinder uses ½·m·r² about every axis: that is I_zz, about its symmetry"
-                " axis; about x and y the slides give I_xx = I_yy = ¼·m·r² + 1/12·m·l²",
-                _for_shape("cylinder", lambda p: [p["mass"] * p["radius"] ** 2 / 2] * 3)),
-        Mistake("sphere_as_shell", "your solid sphere uses 2/3·m·r², the spherical shell's moment;"
-                " a solid sphere has 2/5·m·r²",
-                _for_shape("sphere", lambda p: [2 / 3 * p["mass"] * p["radius"] ** 2] * 3)),
-        Mistake("shell_as_sphere", "your spherical shell uses 2/5·m·r², the solid sphere's moment;"
-                " a thin shell has 2/3·m·r²",
-                _for_shape("shell", lambda p: [2 / 5 * p["mass"] * p["radius"] ** 2] * 3)),
-        Mistake("disc_as_ring", "your disc uses the ring's moments (m·r² about its axis, ½·m·r² in its plane); a"
-                " uniform disc has ½·m·r² and ¼·m·r²",
-                _for_shape("disc", lambda p: inertia_closed_form("ring", p["mass"], p))),
-        Mistake("ring_as_disc", "your ring uses the disc's moments (½·m·r² about its axis, ¼·m·r² in its plane);"
-                " a thin ring has m·r² and ½·m·r²",
-                _for_shape("ring", lambda p: inertia_closed_form("disc", p["mass"], p))),
-        *(Mistake(f"{shape}_in_plane_zero", f"your {shape}'s moments about the axes in its plane are 0: a lamina"
-                  " in the x–y plane has I_xx = ∫y² dm and I_yy = ∫x² dm, which add up to I_zz (the perpendicular"
-                  " axes theorem" + (": I_xx = I_yy = I_zz/2 for a disc or a ring)" if shape != "rectangle" else
-                                     ": m·b²/12 and m·a²/12 for an a × b rectangle)"),
-                  _for_shape(shape, lambda p, shape=shape: [0.0, 0.0, inertia_closed_form(shape, p["mass"], p)[2]]))
-          for shape in ("disc", "ring", "rectangle")),
-        Mistake("rod_about_end", "your rod uses 1/3·m·l², the moment about its end; about the centre it"
-                " is 1/12·m·l²", _for_shape("rod", lambda p: [p["mass"] * p["length"] ** 2 / 3] * 2 + [0.0])),
-    )
+    # -- mistake operators (pbm.mutation) --
+    sites = SITES
     example = DocExample("inertia_cylinder", None, None)
     doc = """\
 ### `inertia` — moments of inertia (§1.5)

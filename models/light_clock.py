@@ -7,8 +7,12 @@ travels at c and lands on the moving mirror, so both errors are 0.
 
 from __future__ import annotations
 
+import math
 from decimal import Decimal, localcontext
 
+import numpy as np
+
+from pbm import mutation
 from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth
 from pbm.protocol import Request
 
@@ -25,9 +29,26 @@ def light_clock_truth(req: Request) -> Truth:
         proper = Decimal(2) * Decimal(p["mirror_distance"]) / Decimal(C_M_S)
         values = {"dilated_interval": float(proper * gamma), "proper_interval": float(proper),
                   "photon_speed_error": 0.0, "mirror_miss": 0.0}
+    legs = 2 * int(p["ticks"])
+    eps = float(np.finfo(float).eps)
+    # the photon's path: 2·ticks legs, each adding dx = v·(L/u) to x and L/u to t; the mirror is at v·t
+    reach = float(p["v"]) * float(proper * gamma) * int(p["ticks"])
     return Truth(values=values,
                  tolerances={"dilation_ulps": Tolerance(
-                     64, "the period accumulates 2·ticks legs of L/u_y: a few ulps each")})
+                     64, "the period accumulates 2·ticks legs of L/u_y: a few ulps each"),
+                     "proper_ulps": Tolerance(4, "2L/c: two roundings (and the truth's own)"),
+                     "photon_speed_error": Tolerance(
+                         4 * eps, "| |(v, u)| − c | / c with u = √((c − v)(c + v)): hypot and the square root round"
+                                  " to a few ulps of c"),
+                     "mirror_miss": Tolerance(
+                         4 * legs * eps * max(reach, float(p["mirror_distance"])),
+                         "x and v·t accumulate 2·ticks legs, each rounded to a few ulps of the distance travelled"
+                         " (m)")})
+
+
+def _proper_ulps(i) -> float:
+    got, want = float(i.values.get("proper_interval", float("nan"))), float(i.truth.values["proper_interval"])
+    return abs(got - want) / math.ulp(want)
 
 
 class LightClock(ModelSpec):
@@ -52,6 +73,27 @@ class LightClock(ModelSpec):
         Metric("dilation_ulps", "ulp", "|Δt_e − Δt_e,true| in units in the last place of the truth",
                dilation_ulps,
                value_keys=("dilated_interval",), mode="ulps"),
+        Metric("proper_ulps", "ulp", "|Δt − 2L/c| in units in the last place of the truth", _proper_ulps,
+               value_keys=("proper_interval",), mode="ulps"),
+        Metric("photon_speed_error", "1", "the largest | |u| − c | / c you report (0 for a photon at c)",
+               lambda i: abs(float(i.values.get("photon_speed_error", float("nan")))),
+               value_keys=("photon_speed_error",)),
+        Metric("mirror_miss", "m", "the largest |x_photon − x_mirror| you report (0 for a photon that lands on the"
+               " mirror)", lambda i: abs(float(i.values.get("mirror_miss", float("nan")))),
+               value_keys=("mirror_miss",)),
+    )
+    # -- mistake operators (pbm.mutation) --
+    sites = (
+        mutation.choice("clock.vertical", "the photon's vertical speed", "in the Earth frame the photon moves at"
+                        " (v, ±u) with u = √(c² − v²), so that its speed is c",
+                        ("c", "with the photon going up and down at c in the Earth frame too (then it is faster"
+                              " than light)")),
+        mutation.factor("clock.proper", "the 2 of Δt = 2L/c", "Δt = 2L/c: up and down, one tick", 2.0),
+        mutation.choice("clock.period", "the tick", "Δt_e = the time of one round trip (two legs)",
+                        ("per_leg", "with the period of one leg (mirror to mirror) instead of a round trip")),
+        mutation.choice("clock.mirror", "the mirror's position", "at each reflection the mirror is at x = v·t, the"
+                        " time of the reflection", ("start", "with the mirror taken where it was when the leg"
+                                                             " began")),
     )
     primary = None
     engine_note = "not a physics-engine model: the light clock is special-relativistic geometry"

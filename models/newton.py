@@ -9,12 +9,11 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-import numpy as np
-
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm import mutation
+from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth
 from pbm.protocol import Request
 
-from .common import NAN, isnan, list_err, positive
+from .common import list_err, positive
 
 VEC3 = (3,)
 
@@ -54,15 +53,17 @@ def newton_truth(req: Request) -> Truth:
              + [(sum(abs(a) + abs(b) for a, b in (t[i] for t in tq_terms)), 2 * k_f + 2) for i in range(3)]
              + [(sum(abs(a) + abs(b) for a, b in (t[i] for t in h_terms)), 2 * k_p + 4) for i in range(3)])
     as_float = lambda xs: [float(x) for x in xs]
-    return Truth(values={"net_force": as_float(net), "acceleration": as_float([x / m for x in net]),
-                         "linear_momentum": as_float([m * F(c) for c in p["velocity"]]),
-                         "torque": as_float(tq), "angular_momentum": as_float(H)},
-                 tolerances={"newton_error_max": newton_tolerance([(float(s), n) for s, n in sizes])})
+    values = {"net_force": as_float(net), "acceleration": as_float([x / m for x in net]),
+              "linear_momentum": as_float([m * F(c) for c in p["velocity"]]),
+              "torque": as_float(tq), "angular_momentum": as_float(H)}
+    # each quantity scored on its own: its three components' sizes (in the order of ``values``)
+    return Truth(values=values, tolerances={
+        f"{key}_error": newton_tolerance([(float(s), n) for s, n in sizes[3 * i:3 * i + 3]])
+        for i, key in enumerate(values)})
 
 
 def newton_tolerance(sizes: list[tuple[float, int]]) -> Tolerance:
-    """max over the components of 2·(γₙ + u)·Σ|terms| (N, m/s², kg·m/s, N·m, kg·m²/s: the metric is the
-    largest absolute error over them).
+    """max over a quantity's components of 2·(γₙ + u)·Σ|terms| (in its unit: N, m/s², kg·m/s, N·m, kg·m²/s).
 
     Higham's bound for a sum of products computed in double in any order: |fl(Σ tᵢ) − Σ tᵢ| ≤ γₙ·Σ|tᵢ|,
     n the roundings on the longest path (each input's decimal-to-double conversion, the products, the sums);
@@ -74,22 +75,13 @@ def newton_tolerance(sizes: list[tuple[float, int]]) -> Tolerance:
                             " any order of summation), the largest over the components")
 
 
-def _newton_error(i) -> float:
-    tv = i.truth.values
-    errs = [list_err(i.values.get(k), tv[k]) for k in tv]
-    return max(errs) if not any(isnan(e) for e in errs) else NAN
+#: each answer's metric: (output, unit, symbol)
+QUANTITIES = (("net_force", "N", "f_net"), ("acceleration", "m/s^2", "a"), ("linear_momentum", "kg*m/s", "G"),
+              ("torque", "N*m", "τ"), ("angular_momentum", "kg*m^2/s", "H"))
 
 
-def _torque_f_cross_r(req: Request) -> dict[str, Any]:
-    p = req.params
-    return {"torque": np.sum(np.cross(np.asarray(p["forces"], float), np.asarray(p["application_points"], float)),
-                             axis=0).tolist()}
-
-
-def _momentum_without_mass(req: Request) -> dict[str, Any]:
-    p = req.params
-    return {"angular_momentum": np.sum(np.cross(np.asarray(p["particle_positions"], float),
-                                                np.asarray(p["particle_velocities"], float)), axis=0).tolist()}
+def _error(key: str):
+    return lambda i: list_err(i.values.get(key), i.truth.values[key])
 
 
 class Newton(ModelSpec):
@@ -112,19 +104,19 @@ class Newton(ModelSpec):
               "torque": Shape(VEC3, "N*m", "τ = Σ rᵢ × fᵢ"),
               "angular_momentum": Shape(VEC3, "kg*m^2/s", "H = Σ rᵢ × mᵢ vᵢ (particle_* inputs)")}
     truths = {"newton": newton_truth}
-    metrics = (
-        Metric("newton_error_max", "SI", "max abs error over the f_net, a, G, τ, H components (each in its own"
-               " SI unit: N, m/s², kg·m/s, N·m, kg·m²/s)", _newton_error,
-               value_keys=("net_force", "acceleration", "linear_momentum", "torque", "angular_momentum"),
-               mode="abs"),
-    )
+    metrics = tuple(Metric(f"{key}_error", unit, f"max abs error over the components of {symbol}", _error(key),
+                           value_keys=(key,), mode="abs") for key, unit, symbol in QUANTITIES)
     primary = None
     engine_note = "not a physics-engine model: f_net, a, G, τ and H are sums and cross products"
-    mistakes = (
-        Mistake("torque_f_cross_r", "your torque is f × r: the slides define τ = r × f (the order"
-                " matters, the sign flips)", _torque_f_cross_r),
-        Mistake("momentum_without_mass", "your angular momentum is Σ r × v: it is H = Σ r × m·v",
-                _momentum_without_mass),
+    # -- mistake operators (pbm.mutation) --
+    sites = (
+        mutation.choice("newton.acceleration", "the acceleration", "a = f_net / m",
+                        ("times", "with f_net·m in place of f_net / m")),
+        mutation.choice("newton.linear", "the linear momentum", "G = m·v", ("dropped", "without the mass (G = v)")),
+        mutation.order("newton.torque", "the cross product r × f", "τ = Σ rᵢ × fᵢ (r is where the force acts)"),
+        mutation.order("newton.momentum", "the cross product r × m·v", "H = Σ rᵢ × mᵢ·vᵢ"),
+        mutation.choice("newton.momentum_mass", "the masses of H", "H = Σ rᵢ × mᵢ·vᵢ",
+                        ("dropped", "without the particles' masses (H = Σ rᵢ × vᵢ)")),
     )
     example = DocExample("newton_second_law", None, None)
     doc = """\

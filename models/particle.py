@@ -10,10 +10,8 @@ import numpy as np
 
 from comparisons import theory
 from pbm.model import (
-    Constant,
     DocExample,
     Metric,
-    Mistake,
     ModelSpec,
     ParamSpec,
     Plot,
@@ -25,7 +23,17 @@ from pbm.model import (
 )
 from pbm.protocol import Request
 
-from .common import arr, final_error, gravity_constants, positive, series_error
+from .common import (
+    EULER_SITES,
+    GRAVITY,
+    GRAVITY_WRITTEN,
+    KINEMATIC_SITES,
+    SAMPLE_TIMES,
+    arr,
+    final_error,
+    positive,
+    series_error,
+)
 
 VEC3 = (3,)
 
@@ -103,22 +111,6 @@ def scheme_predictions(req: Request) -> dict[str, dict[str, np.ndarray]]:
             for scheme, (cx, _cv) in theory.SCHEMES.items()}
 
 
-def semi_implicit(req: Request, g: list[float]) -> dict:
-    """The slides' semi-implicit Euler under the gravity ``g`` (values only)."""
-    x, v, dt = [float(c) for c in req.params["x0"]], [float(c) for c in req.params["v0"]], req.dt
-    for _ in range(req.steps):
-        v = [v[0] + g[0] * dt, v[1] + g[1] * dt, v[2] + g[2] * dt]
-        x = [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt]
-    return {"final_position": x, "final_velocity": v}
-
-
-def _single_g(req: Request) -> dict:
-    """Semi-implicit Euler with g rounded to single precision (nothing where that is exact)."""
-    g = [float(c) for c in req.params["g"]]
-    g32 = [float(np.float32(c)) for c in g]
-    return {} if g32 == g else semi_implicit(req, g32)
-
-
 class Particle(ModelSpec):
     name = "particle"
     title = "A particle under gravity: kinematics and semi-implicit Euler (§1.2–1.3)"
@@ -153,9 +145,11 @@ class Particle(ModelSpec):
                       "reference:kinematic"))
     fidelity = (("final_position", "final_velocity"), ("position", "velocity"))
     signature = Signature(("position", "velocity"), scheme_predictions)
-    mistakes = (Mistake("single_precision_g", "your motion matches the slides' semi-implicit Euler with g rounded to"
-                        " single precision (a float g): a constant stored in single precision keeps 7 digits: use"
-                        " double", _single_g),)
+    # -- mistake operators (pbm.mutation) --
+    sites = EULER_SITES + KINEMATIC_SITES
+    constants = GRAVITY
+    constants_written = GRAVITY_WRITTEN
+    informational = SAMPLE_TIMES
     example = DocExample("free_fall", 1e-3, 3e-3)
     doc = """\
 ### `particle` — free fall and projectile (§1.2, §1.3)
@@ -168,23 +162,6 @@ too. (Updating x with the old v is explicit Euler: the grader recognises it from
 
 values: `final_position`, `final_velocity` · trajectory: `t`, `position` (k × 3), `velocity` (k × 3).
 """
-
-    def constants(self, request: Request, values, trajectory) -> list[Constant]:
-        """g from the slope of the velocity, (v(T) − v(0))/T: every scheme the slides name (and any
-        Runge–Kutta method) integrates v' = g exactly, so the slope is g up to the rounding of v(T) and
-        v(0) — twice the velocity's rounding allowance 4 ε·steps·scale, over T."""
-        p, T = request.params, request.duration
-        x, v = parabola(p["x0"], p["v0"], p["g"], request.sample_times())
-        scale = float(np.abs(x).max() + np.abs(v).max())
-        vel = arr((trajectory or {}).get("velocity", []))
-        if vel.shape == (len(request.sample_steps()), 3):
-            slope, source = (vel[-1] - vel[0]) / T, "from the slope of your velocity"
-        else:
-            slope, source = (arr(values["final_velocity"]) - arr(p["v0"])) / T, "from your final velocity"
-        tol = 2 * theory.roundoff(request.steps, scale) / T
-        why = ("the velocity update is exact for constant g (semi-implicit, explicit Euler, any Runge–Kutta"
-               " method): 2 × the velocity's rounding allowance 4 ε·steps·scale, over T")
-        return gravity_constants(slope, p["g"], tol, why, source)
 
 
 SPEC = Particle()

@@ -11,11 +11,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from comparisons import theory
+from pbm import mutation
 from pbm.model import (
-    Constant,
     DocExample,
     Metric,
-    Mistake,
     ModelSpec,
     ParamSpec,
     Scheme,
@@ -25,7 +24,7 @@ from pbm.model import (
 )
 from pbm.protocol import Request
 
-from .common import arr, explicit_euler_particles, final_error, gravity_constants, nonnegative
+from .common import EULER_SITES, GRAVITY, GRAVITY_WRITTEN, KINEMATIC_SITES, arr, final_error, nonnegative
 
 VEC3 = (3,)
 
@@ -59,22 +58,25 @@ def explosion_truth(req: Request) -> Truth:
     g = float(np.linalg.norm(p["g"]))
     scale = float(np.abs(x).max() + np.abs(v).max())
     tol = 0.5 * g * T * req.dt * (1 + 1e-9) + theory.roundoff(req.steps, scale)
+    # the mean of n numbers each within δ is within δ, plus the mean's own rounding (n·ε of the largest)
+    mean_rounding = len(v0) * float(np.finfo(float).eps) * scale
     return Truth(
         values={"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
                 "final_positions": x.tolist()},
-        tolerances={"position_error_max_particle": Tolerance(
-            tol, "every particle is a free fall: semi-implicit Euler is ½|g|·t·dt off (comparisons.theory)")})
+        tolerances={
+            "position_error_max_particle": Tolerance(
+                tol, "every particle is a free fall: semi-implicit Euler is ½|g|·t·dt off (comparisons.theory)"),
+            "position_error_final": Tolerance(
+                tol + mean_rounding, "the mean of the particles' positions, each ½|g|·t·dt off the parabola in"
+                " semi-implicit Euler (exact in the closed form), plus the mean's rounding n·ε·scale"),
+            "velocity_error_final": Tolerance(
+                theory.roundoff(req.steps, scale) + mean_rounding, "the velocity update is exact for constant g"
+                " in both schemes: the steps' rounding and the mean's, n·ε·scale")})
 
 
 def _worst_particle(i) -> float:
     d = np.linalg.norm(arr(i.values["final_positions"]) - arr(i.truth.values["final_positions"]), axis=1)
     return float(d.max())
-
-
-def _explicit_system(req: Request) -> dict:
-    x, v, _, _ = explicit_euler_particles(req)
-    return {"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
-            "final_positions": x.tolist()}
 
 
 class ParticleSystem(ModelSpec):
@@ -110,9 +112,12 @@ class ParticleSystem(ModelSpec):
     schemes = (Scheme("kinematic", "the slides' kinematic closed form (§1.2, CParticle::simulate)"),
                Scheme("semi_implicit_euler", "the slides' semi-implicit Euler (§1.3)", "reference:semi_implicit"))
     fidelity = (("final_positions", "final_position", "final_velocity"), ())
-    mistakes = (Mistake("explicit_euler",
-                        "your particles match explicit Euler (x moved with the velocity from before the step); the"
-                        " lecture updates v first and then moves x with the new v", _explicit_system),)
+    # -- mistake operators (pbm.mutation) --
+    sites = (*EULER_SITES, *KINEMATIC_SITES,
+             mutation.choice("system.mean", "the cloud's mean", "the mean position (1/n)·Σ xᵢ and velocity (1/n)·Σ vᵢ",
+                             ("sum", "with the particles' positions and velocities summed instead of averaged")))
+    constants = GRAVITY
+    constants_written = GRAVITY_WRITTEN
     example = DocExample("particle_explosion", 1e-3, 2e-3, {"n": 2})
     doc = """\
 ### `particle_system` — the explosion (§1.2)
@@ -149,22 +154,6 @@ in the order of `initial_velocities`).
 
     def sizes(self, request: Request) -> dict[str, int]:
         return {**super().sizes(request), "n": len(request.params["initial_velocities"])}
-
-    def constants(self, request: Request, values, trajectory) -> list[Constant]:
-        """g from the mean velocity: (mean v(T) − mean v₀)/T.  Each particle's velocity is v₀ + g·t exactly
-        in every scheme the slides name (the closed form, semi-implicit Euler), so this is g up to rounding:
-        the steps' (4 ε·steps·scale) and the mean's (n·ε·scale), twice, over T."""
-        p, T = request.params, request.duration
-        v0 = arr(p["initial_velocities"])
-        truth = explosion_truth(request)
-        scale = float(np.abs(arr(truth.values["final_positions"])).max()
-                      + np.abs(v0).max() + np.abs(arr(p["g"])).max() * T)
-        slope = (arr(values["final_velocity"]) - v0.mean(axis=0)) / T
-        eps = float(np.finfo(float).eps)
-        tol = 2 * (theory.roundoff(request.steps, scale) + len(v0) * eps * max(scale, 1.0)) / T
-        why = ("each particle's velocity is v₀ + g·t exactly in the slides' schemes: 2 × (the steps' rounding"
-               " 4 ε·steps·scale + the mean's n·ε·scale), over T")
-        return gravity_constants(slope, p["g"], tol, why, "from your particles' mean velocity")
 
 
 SPEC = ParticleSystem()

@@ -22,11 +22,10 @@ from scipy.integrate import solve_ivp
 
 from comparisons import theory
 from comparisons.criteria import criterion, traj_array
+from pbm import mutation
 from pbm.model import (
-    Constant,
     DocExample,
     Metric,
-    Mistake,
     ModelSpec,
     ParamSpec,
     Plot,
@@ -39,10 +38,9 @@ from pbm.model import (
 from pbm.protocol import Request
 
 from .common import (
-    arr,
+    SAMPLE_TIMES,
     final_error,
     first_order_sample_bounds,
-    linear_response,
     nonnegative,
     params_key,
     positive,
@@ -431,206 +429,44 @@ def scheme_predictions(request: Request) -> dict[str, dict[str, np.ndarray]]:
     return out
 
 
-def hovercraft(req: Request, drag_v: float = -1.0, drag_w: float = -1.0, rotate: bool = True,
-               torque_sign: float = 1.0, applied: bool = True, torque_of_world_force: bool = False,
-               ends: bool = True, params: dict | None = None) -> dict[str, Any]:
-    """The slides' hovercraft with the given drag signs, force frame and torque sign (values only); with
-    ``applied=False`` the request's applied torque left out, ``torque_of_world_force`` the torque taken as
-    r_local × R(Ω)f, ``ends=False`` every schedule segment on from its start to the end of the run, and
-    ``params`` in place of the request's (a constant rounded, say)."""
-    p, dt = params or req.params, req.dt
-    m, inertia, kd = p["mass"], p["inertia"], p["kd"]
-    x, v = list(map(float, p["x0"])), list(map(float, p["v0"]))
-    angle, omega = float(p["angle0"]), float(p["omega0"])
-    table = thrusters(p)
-    for k in range(req.steps):
-        on = on_at(p["schedule"], k * dt) if ends else {
-            name for seg in p["schedule"] if seg["start"] <= k * dt for name in segment_thrusters(seg)}
-        c, s = (math.cos(angle), math.sin(angle)) if rotate else (1.0, 0.0)
-        fx = fy = 0.0
-        torque = p["applied_torque"] if applied else 0.0
-        for name, r, f in table:
-            if name in on:
-                wx, wy = c * f[0] - s * f[1], s * f[0] + c * f[1]
-                fx += wx
-                fy += wy
-                fz = (r[0] * wy - r[1] * wx) if torque_of_world_force else (r[0] * f[1] - r[1] * f[0])
-                torque += torque_sign * fz
-        fx += drag_v * kd * v[0]
-        fy += drag_v * kd * v[1]
-        torque += drag_w * kd * omega
-        v = [v[0] + dt / m * fx, v[1] + dt / m * fy]
-        x = [x[0] + dt * v[0], x[1] + dt * v[1]]
-        omega += dt / inertia * torque
-        angle += dt * omega
-    return {"final_position": [x[0], x[1], 0.0], "final_velocity": [v[0], v[1], 0.0], "final_angle": angle,
-            "final_angular_velocity": omega}
+# -- grading: the mistake operators' sites of CHovercraft::simulate (pbm.mutation) --------------------------
 
-
-def _single(name: str) -> Callable[[Request], dict[str, Any]]:
-    """The hovercraft with the request's ``name`` stored in single precision (nothing where that is exact)."""
-    def values(req: Request) -> dict[str, Any]:
-        x = float(req.params[name])
-        x32 = float(np.float32(x))
-        return {} if x32 == x else hovercraft(req, params={**req.params, name: x32})
-    return values
-
-
-#: the request's scalar constants a program might keep in a C++ float: (parameter, how the slides write it)
-SINGLE = (("kd", "k_d"), ("mass", "m"), ("inertia", "I"), ("applied_torque", "the applied torque"))
-
-MISTAKES = (
-    Mistake("drag_sign", "your motion matches the lecture's hovercraft with the drag force added instead of"
-            " subtracted: the drag is F = −k_d·v, it opposes the velocity", lambda r: hovercraft(r, drag_v=+1.0)),
-    Mistake("angular_drag_sign", "your rotation matches the lecture's hovercraft with the rotational drag added"
-            " instead of subtracted: τ_drag = −k_d·ω", lambda r: hovercraft(r, drag_w=+1.0)),
-    Mistake("drag_signs", "your motion matches the hovercraft with both drags added instead of subtracted:"
-            " F −= k_d·v and τ −= k_d·ω", lambda r: hovercraft(r, drag_v=+1.0, drag_w=+1.0)),
-    Mistake("no_angular_drag", "your rotation matches the hovercraft without the angular drag: the slides"
-            " also subtract k_d·ω from the torque (τ −= k_d·ω), not only k_d·v from the force",
-            lambda r: hovercraft(r, drag_w=0.0)),
-    Mistake("no_drag", "your motion matches the hovercraft without drag: the slides subtract k_d·v from the force"
-            " and k_d·ω from the torque", lambda r: hovercraft(r, drag_v=0.0, drag_w=0.0)),
-    Mistake("local_forces", "your motion matches the hovercraft with the engines' forces left in the local frame:"
-            " turn each force into the world frame with R(Ω) before adding it", lambda r: hovercraft(r, rotate=False)),
-    Mistake("torque_sign", "your rotation matches the hovercraft with the torque's sign reversed:"
-            " τ = (r × f)_z = r_x·f_y − r_y·f_x", lambda r: hovercraft(r, torque_sign=-1.0)),
-    Mistake("torque_of_world_force", "your rotation matches the hovercraft with the torque taken as"
-            " r_local × f_world (the thruster's point in the body frame, its force already turned by R(Ω)):"
-            " take both in the body frame, τ = (r × f)_z with the local r and the local f",
-            lambda r: hovercraft(r, torque_of_world_force=True)),
-    Mistake("applied_torque_ignored", "your rotation matches the hovercraft without the request's applied"
-            " torque: start τ from applied_torque and add the thrusters' (r × f)_z to it",
-            lambda r: hovercraft(r, applied=False) if r.params["applied_torque"] else {}),
-    Mistake("schedule_end_ignored", "your motion matches the hovercraft with every thruster left on after its"
-            " segment's end: a segment fires only while start ≤ t < end",
-            lambda r: hovercraft(r, ends=False) if any(s["end"] < r.duration for s in r.params["schedule"]) else {}),
-    *(Mistake(f"single_precision_{name}", f"your motion matches the lecture's scheme with {written} rounded to"
-              f" single precision (a float {name}): a constant stored in single precision keeps 7 digits:"
-              " use double", _single(name)) for name, written in SINGLE),
+SITES = (
+    mutation.term("hover.drag_v", "the drag on v", "F −= k_d·v"),
+    mutation.term("hover.drag_w", "the drag on ω", "τ −= k_d·ω"),
+    mutation.term("hover.drag", "the drag (on v and on ω)", "F −= k_d·v and τ −= k_d·ω", ops=("sign", "dropped")),
+    mutation.choice("hover.rotate", "the thrusters' forces", "F = Σ R(Ω)·f, R(Ω) = [[cos Ω, −sin Ω], [sin Ω, cos Ω]]",
+                    ("local", "with the thrusters' forces left in the body frame (not turned by R(Ω))"),
+                    ("inverse", "with the thrusters' forces turned the other way, by R(−Ω)")),
+    mutation.order("hover.torque", "the cross product r × f", "τ = Σ (r × f)_z = Σ (r_x·f_y − r_y·f_x)"),
+    mutation.choice("hover.torque_frame", "the torque's frame", "τ = Σ (r × f)_z with r and f both in the body frame",
+                    ("world", "with each torque taken from the force already turned into the world frame"
+                              " (r × R(Ω)·f)")),
+    mutation.term("hover.applied", "the applied torque", "τ = applied_torque + Σ (r × f)_z", ops=("sign", "dropped")),
+    mutation.choice("hover.schedule", "the schedule's bounds", "a segment fires while start ≤ t < end",
+                    ("end_included", "with a segment also firing at its end (start ≤ t ≤ end)"),
+                    ("start_excluded", "with a segment firing for start < t ≤ end"),
+                    ("no_end", "with every thruster left on after its segment's end")),
+    mutation.index("hover.switch_time", "the time the thrusters are switched at", "at step k the thrusters on at"
+                   " t = k·dt (the time before the step) fire"),
+    mutation.choice("hover.update", "the update order", "v ← v + (dt/m)·F, x ← x + dt·v, ω ← ω + (dt/I)·τ,"
+                    " Ω ← Ω + dt·ω, each position with the new velocity",
+                    ("explicit", "with x and Ω moved by the velocities from before the step (explicit Euler)"),
+                    ("explicit_x", "with x moved by the velocity from before the step"),
+                    ("explicit_angle", "with Ω moved by the angular velocity from before the step")),
+    mutation.choice("hover.inertia", "the moment of inertia", "ω ← ω + (dt/I)·τ",
+                    ("mass", "with the mass m in place of the moment of inertia I")),
 )
 
-
-# -- grading: the constants read back from a trajectory -----------------------------------------------------
-
-def _uniform_intervals(p: dict, steps: list[int], dt: float) -> list[frozenset | None]:
-    """For each sample interval, the thrusters on at every one of its steps (None where they switch)."""
-    on = [frozenset(on_at(p["schedule"], k * dt)) for k in range(steps[-1] + 1)]
-    return [on[a] if all(on[k] == on[a] for k in range(a, b)) else None
-            for a, b in zip(steps[:-1], steps[1:], strict=True)]
-
-
-def _responses(y: np.ndarray, steps: list[int], sets: list, dt: float, scale: float, still=None) -> dict:
-    """thruster set → the best-conditioned (rate, δrate, forcing, δforcing) of ``y`` over two equal
-    intervals with that set (:func:`models.common.linear_response`); ``still(i)`` says whether samples i … i+2
-    may be used (the body does not turn there, for the velocity)."""
-    best: dict = {}
-    for i in range(len(steps) - 2):
-        s0, s1 = steps[i + 1] - steps[i], steps[i + 2] - steps[i + 1]
-        if sets[i] is None or sets[i] != sets[i + 1] or s0 != s1 or (still is not None and not still(i)):
-            continue
-        fit = linear_response(y[i:i + 3], s0, dt, scale)
-        if fit is None:
-            continue
-        signal = min(abs(y[i + 1] - y[i]), abs(y[i + 2] - y[i + 1]))
-        if sets[i] not in best or signal > best[sets[i]][0]:
-            best[sets[i]] = (signal, fit, i)
-    return best
-
-
-def _drag_constants(kind: str, best: dict, dt: float, kd: float, inert: float, forcing_req, what: str,
-                    inert_name: str, inert_symbol: str, inert_unit: str, forcing: tuple[str, str, str, str]) -> list:
-    """k_d, the forcing (torque or thrust) and the inertia (I or m) from y' = forcing/inertia − (k_d/inertia)·y.
-
-    The rate k_d/inertia is the same over every thruster set: the best-conditioned set's is used.  Its
-    tolerance: the rounding propagated (linear_response) plus k_d·dt/inertia of it, relative — the most that
-    any consistent integrator's step factor (1 − x for Euler, e^(−x) exact, x = k_d·dt/inertia) moves it,
-    so only a constant, never a faithful scheme, is named.  Where both the rate and a forcing differ by the
-    same factor, it is the inertia."""
-    if not best:
-        return []
-    rate_req = kd / inert
-    allow = rate_req * dt  # the relative shift between consistent integrators' step factors
-    _sig, (rate, drate, _f, _df), _i = max(best.values(), key=lambda b: b[0])
-    drate += rate_req * allow
-    kd_c = Constant("kd", "k_d", "N·s/m" if kind == "linear" else "N·m·s", rate * inert, kd, drate * inert,
-                    f"the rate k_d/{inert_symbol} of your {what}'s response is exact for Euler's step but for rounding;"
-                    f" ± k_d·dt/{inert_symbol} relative for any consistent integrator", f"from your {what}'s response to"
-                    " the drag", "read kd from the request", param="kd")
-    worst = None
-    for on, (_sig, (_r, _dr, f_est, df), i) in best.items():
-        want = forcing_req(on, i)
-        firing = f"{' and '.join(sorted(on)) or 'no thruster'} fire{'s' if len(on) <= 1 else ''}"
-        c = Constant(forcing[0], forcing[1], forcing[2], f_est * inert, want, (df + abs(want / inert) * allow) * inert,
-                     "the constant part of the same response: exact for Euler's step but for rounding, ± k_d·dt/"
-                     f"{inert_symbol} relative", f"from your {what}'s response while {firing}", forcing[3])
-        if worst is None or abs(c.estimate - c.expected) / max(c.tolerance, 1e-300) > \
-                abs(worst.estimate - worst.expected) / max(worst.tolerance, 1e-300):
-            worst = c
-    if kd_c.differs and worst is not None and worst.differs and worst.expected != 0 and rate != 0:
-        i_kd, i_f = kd / rate, worst.expected * inert / worst.estimate
-        di_kd, di_f = i_kd * drate / abs(rate), abs(i_f) * worst.tolerance / max(abs(worst.estimate), 1e-300)
-        if abs(i_kd - i_f) <= di_kd + di_f:
-            return [Constant(inert_name, inert_symbol, inert_unit, i_kd, inert, di_kd,
-                             f"k_d/{inert_symbol} and the forcing/{inert_symbol} of your {what}'s response are both off"
-                             f" by {inert_symbol}'s factor", f"from your {what}'s response",
-                             f"read {inert_name} from the request", param=inert_name)]
-    return [kd_c, worst] if worst is not None else [kd_c]
-
-
-def read_constants(request: Request, values: dict, trajectory: dict | None) -> list[Constant]:
-    """k_d, the torque and I from ω's response; k_d, the thrust and m from the velocity's while the body
-    does not turn (ModelSpec.constants).
-
-    Between thruster switches ω ← ω + (dt/I)(τ − k_d·ω) is a linear recurrence, the same in every Euler
-    variant; so is v ← v + (dt/m)(R(Ω)Σf − k_d·v) while Ω stands still.  Two equal sample intervals give
-    its rate and constant part exactly but for rounding (models.common.linear_response)."""
-    p, dt = request.params, request.dt
-    traj = trajectory or {}
-    steps = request.sample_steps()
-    n = len(steps)
-    w, ang, vel = arr(traj.get("angular_velocity", [])), arr(traj.get("angle", [])), arr(traj.get("velocity", []))
-    if n < 3 or w.shape != (n,) or ang.shape != (n,):
-        return []
-    sets = _uniform_intervals(p, steps, dt)
-    table = _table(p)
-    scale = max(float(np.max(np.abs(w))), float(np.max(np.abs(ang))), 1.0)
-    out = _drag_constants(
-        "angular", _responses(w, steps, sets, dt, scale), dt, p["kd"], p["inertia"],
-        lambda on, _i: _torque(table, on) + p["applied_torque"], "ω", "inertia", "I", "kg·m²",
-        ("torque", "τ", "N·m", "τ = applied_torque + Σ (r × f)_z over the thrusters that are on: read"
-         " applied_torque from the request and add it"))
-    if vel.shape == (n, 3):
-        def still(i: int) -> bool:  # Ω stands still over samples i … i+2: the world force is constant there
-            return bool(np.all(w[i:i + 3] == 0) and np.all(ang[i:i + 3] == ang[i]))
-
-        for c in (0, 1):
-            def thrust(on: frozenset, i: int, c: int = c) -> float:
-                f = np.array([table[e][1] for e in on]).reshape(-1, 2).sum(axis=0)
-                cs, sn = math.cos(float(ang[i])), math.sin(float(ang[i]))
-                return float([cs * f[0] - sn * f[1], sn * f[0] + cs * f[1]][c])
-
-            best = _responses(vel[:, c], steps, sets, dt, max(float(np.max(np.abs(vel[:, c]))), 1.0), still)
-            out += _drag_constants("linear", best, dt, p["kd"], p["mass"], thrust, "velocity", "mass", "m", "kg",
-                                   ("thrust", f"F_{'xy'[c]}", "N", "F = Σ R(Ω)·f over the thrusters that are on: use"
-                                    " the request's thrusters and turn each force by R(Ω)"))
-    return _merge_kd(out)
-
-
-def _merge_kd(found: list[Constant]) -> list[Constant]:
-    """One k_d where the velocity's and ω's responses agree on it."""
-    kds = [c for c in found if c.name == "kd"]
-    if len(kds) < 2:
-        return found
-    rest = [c for c in found if c.name != "kd"]
-    off = [c for c in kds if c.differs]
-    if len(off) == len(kds) and max(c.estimate for c in off) - min(c.estimate for c in off) <= sum(
-            c.tolerance for c in off):
-        first = off[0]
-        return [Constant(first.name, first.symbol, first.unit, first.estimate, first.expected, first.tolerance,
-                         first.why, "from your velocity's and ω's responses to the drag", first.advice,
-                         param=first.param)] + rest
-    return (off or kds[:1]) + rest
+#: the constants a hovercraft program might hard-code, and the course's own values
+CONSTANTS = {"kd": ("k_d", "N·s/m"), "mass": ("m", "kg"), "inertia": ("I", "kg·m²")}
+WRITTEN = (
+    mutation.Written("kd", 0.3, "k_d = 0.3 N·s/m", "the course's C++ code"),
+    mutation.Written("kd", 0.5, "k_d = 0.5 N·s/m", "the slides"),
+    mutation.Written("mass", 1.0, "m = 1 kg", "the slides"),
+    mutation.Written("inertia", 1.0, "I = 1 kg·m²", "the slides"),
+    mutation.Written("inertia", lambda p: 1.0 / p["kd"] if p["kd"] else p["inertia"], "I = 1/k_d"),
+)
 
 
 # -- hard case: stiff drag ---------------------------------------------------------------------------------
@@ -704,7 +540,11 @@ class RigidBody2D(ModelSpec):
                 ("position", "velocity", "angle", "angular_velocity"))
     course_floats = {"kd": "the course's CHovercraft declares k_d (float k_d)"}
     signature = Signature(("position", "velocity", "angle", "angular_velocity"), scheme_predictions)
-    mistakes = MISTAKES
+    # -- mistake operators (pbm.mutation) --
+    sites = SITES
+    constants = CONSTANTS
+    constants_written = WRITTEN
+    informational = SAMPLE_TIMES
     hard_cases = {"stiff_drag": stiff_drag}
     example = DocExample("hovercraft_turn", 1e-3, 3e-3)
     doc = """\
@@ -758,10 +598,6 @@ values: `final_position`, `final_velocity` (as 3-vectors (x, y, 0)), `final_angl
             for name in segment_thrusters(seg):
                 if name not in names:
                     raise ValueError(f"unknown hovercraft thruster {name!r} (thrusters: {', '.join(names)})")
-
-    def constants(self, request: Request, values, trajectory) -> list[Constant]:
-        """k_d, τ and I from ω's response, k_d, the thrust and m from the velocity's (:func:`read_constants`)."""
-        return read_constants(request, values, trajectory)
 
     def why_not(self, truth: str, request: Request) -> str | None:
         if truth == "rigid2d_closed_form":

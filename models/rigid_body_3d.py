@@ -4,8 +4,7 @@ Body frame with principal axes I = diag(I₁, I₂, I₃): Iω̇ = −ω × Iω.
 solution (:mod:`comparisons.elliptic`) where it applies and is accurate (three distinct moments, not a
 steady spin, away from the separatrix and a symmetric body: :func:`elliptic_why_not`), else the ODE by DOP853 at
 rtol 1e-12 (:class:`OdeMotion`); kinetic energy and the world angular momentum are constant.
-The body is the scenario's uniform box; its inertia is derived once by the harness.  Grading reads the
-ratios of the moments back from an answer's ω (:mod:`models.rigid_body_3d_constants`).
+The body is the scenario's uniform box; its inertia is derived once by the harness.
 """
 
 from __future__ import annotations
@@ -18,8 +17,8 @@ import numpy as np
 
 from comparisons import elliptic, theory
 from comparisons.criteria import criterion, num, traj_array
+from pbm import mutation
 from pbm.model import (
-    Constant,
     DocExample,
     Metric,
     ModelSpec,
@@ -34,6 +33,7 @@ from pbm.protocol import Request, Result
 
 from .common import (
     NAN,
+    SAMPLE_TIMES,
     arr,
     first_order_sample_bounds,
     first_order_tolerance,
@@ -42,7 +42,7 @@ from .common import (
     series_err,
     vec_err,
 )
-from .rigid_body_3d_constants import read_ratios
+from .rigid_body_3d_momentum import momentum_drift_tolerance
 
 VEC3 = (3,)
 
@@ -326,6 +326,68 @@ def flip_times(hc, request, rec, traj):
     return out, m
 
 
+# -- grading: the mistake operators (pbm.mutation) ------------------------------------------------------------
+
+SITES = (
+    mutation.order("euler.gyro", "the cross product ω × I·ω", "I·α = τ − ω × I·ω (Euler's equations)"),
+    mutation.term("euler.gyro_term", "the gyroscopic term ω × I·ω", "I·α = τ − ω × I·ω",
+                  ops=("dropped", "doubled", "halved")),
+    mutation.choice("euler.inverse", "I⁻¹", "α = I⁻¹·(τ − ω × I·ω): each component divided by its moment Iᵢ",
+                    ("dropped", "without dividing by the moments (α = τ − ω × I·ω)")),
+    mutation.choice("euler.update", "the update of ω", "ω ← ω + dt·α with α from the ω before the step, all three"
+                    " components together", ("in_place", "with ω₁, ω₂, ω₃ updated one after another in place, each"
+                                             " from the components already updated")),
+    mutation.order("orient.product", "the orientation product", "q ← q ⊗ Δq (R ← R·exp([ω·dt]×)): ω is in the"
+                   " body frame, so Δq multiplies on the right"),
+    mutation.choice("orient.velocity", "the ω that turns the orientation", "turn the orientation by the new ω,"
+                    " after its update", ("old", "with the orientation turned by the ω from before the step")),
+    mutation.term("orient.angle", "the rotation angle |ω|·dt of each step",
+                  "Δq = (cos(θ/2), sin(θ/2)·ω/|ω|) with θ = |ω|·dt", ops=("doubled", "halved")),
+)
+
+
+def _box_swapped(i: int, j: int):
+    """The box's moments m(b² + c²)/12, … computed with edges i and j exchanged (a derived input)."""
+    def change(params: dict) -> dict | None:
+        size = list(params["size"])
+        if size[i] == size[j]:
+            return None
+        size[i], size[j] = size[j], size[i]
+        a, b, c = size
+        m = params["mass"]
+        return {**params, "inertia_diagonal": [m * (b * b + c * c) / 12, m * (a * a + c * c) / 12,
+                                               m * (a * a + b * b) / 12]}
+    return change
+
+
+def _quaternion_as(convert):
+    """Every reported quaternion (w, x, y, z) turned into another convention by ``convert``."""
+    def answer(values: dict, trajectory: dict | None) -> tuple[dict, dict | None]:
+        v = {**values, "final_quaternion": convert(values["final_quaternion"])}
+        t = None if trajectory is None else {**trajectory, "quaternion": [convert(q) for q in trajectory["quaternion"]]}
+        return v, t
+    return answer
+
+
+def _operators() -> tuple[mutation.Operator, ...]:
+    axes = "xyz"
+    out = []
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        text = (f"your answers match Euler's equations with the box's moments computed with its {axes[i]} and"
+                f" {axes[j]} edges exchanged: I_xx = m(b² + c²)/12, I_yy = m(a² + c²)/12, I_zz = m(a² + b²)/12 for"
+                " edges a, b, c along x, y, z (or use the request's inertia_diagonal)")
+        out.append(mutation.Operator(f"box.edges_{axes[i]}{axes[j]}", "rigid_body_3d", text, text,
+                                     params=_box_swapped(i, j), family="derived"))
+    for key, convert, words in (
+            ("xyzw", lambda q: [q[1], q[2], q[3], q[0]], "in the order (x, y, z, w)"),
+            ("conjugate", lambda q: [q[0], -q[1], -q[2], -q[3]], "conjugated (the world → body rotation)")):
+        text = (f"your orientations are the right ones {words}: the protocol asks the body → world rotation as"
+                " (w, x, y, z)")
+        out.append(mutation.Operator(f"quaternion.{key}", "rigid_body_3d", text, text,
+                                     answer=_quaternion_as(convert), family="convention"))
+    return tuple(out)
+
+
 class RigidBody3D(ModelSpec):
     name = "rigid_body_3d"
     title = "Torque-free rotation in 3D (§1.5)"
@@ -341,10 +403,10 @@ class RigidBody3D(ModelSpec):
                                       required=False, hidden=True),
     }
     values = {"final_angular_velocity": Shape(VEC3, "rad/s", "ω in the body frame after the last step"),
-              "final_quaternion": Shape((4,), "1", "orientation (w, x, y, z), unit length")}
+              "final_quaternion": Shape((4,), "1", "orientation (w, x, y, z), unit length", kind="quaternion")}
     trajectory = {"t": Shape(("k",), "s", "sample times"),
                   "omega_body": Shape(("k", 3), "rad/s", "ω (body frame) at each sample"),
-                  "quaternion": Shape(("k", 4), "1", "orientation (w, x, y, z) at each sample")}
+                  "quaternion": Shape(("k", 4), "1", "orientation (w, x, y, z) at each sample", kind="quaternion")}
     truths = {"torque_free": torque_free, "torque_free_flips": torque_free_flips, "torque_free_ode": torque_free_ode}
     general_truth = "torque_free_ode"
     metrics = (
@@ -363,8 +425,12 @@ class RigidBody3D(ModelSpec):
     plot = Plot("omega_body", "ω_y in the body frame (rad/s)", index=1, feedback=("omega_body",),
                 all_components=True)
     schemes = (Scheme("semi_implicit_euler", "the slides' Euler step on Euler's equations (§1.5)"),)
-    # the orientation is free (matrix, quaternion, …): only ω, which Euler's equations fix, is compared
-    fidelity = (("final_angular_velocity",), ("omega_body",))
+    # the orientation as a rotation (q and −q agree): the slides' turn by the new ω, as exp([ω·dt]×)
+    fidelity = (("final_angular_velocity", "final_quaternion"), ("omega_body", "quaternion"))
+    # -- mistake operators (pbm.mutation) --
+    sites = SITES
+    more_operators = _operators()
+    informational = SAMPLE_TIMES
     hard_cases = {"bounded_rotation": bounded_rotation, "conservation": conservation, "flip_times": flip_times}
     example = DocExample("torque_free_stable", 1e-3, 2e-3)
     doc = """\
@@ -409,20 +475,17 @@ trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).
 
     def truth(self, name: str, request: Request) -> Truth:
         """As :meth:`ModelSpec.truth`; where the elliptic solution does not apply, ``torque_free_flips`` keeps
-        its flip-time tolerance, computed on the ODE's motion."""
+        its flip-time tolerance, computed on the ODE's motion.  Every torque-free truth bounds the world
+        angular momentum's drift (:mod:`models.rigid_body_3d_momentum`)."""
         why = self.why_not(name, request) if name == "torque_free_flips" else None
         if why is None:
-            return super().truth(name, request)
-        tr = torque_free_flips(request, general=True)
-        tr.notes.insert(0, f"{name} does not apply here ({why}): the ODE's motion instead")
+            tr = super().truth(name, request)
+        else:
+            tr = torque_free_flips(request, general=True)
+            tr.notes.insert(0, f"{name} does not apply here ({why}): the ODE's motion instead")
+        motion = _motion(request, self.why_not("torque_free", request) is not None)
+        tr.tolerances["angular_momentum_drift"] = momentum_drift_tolerance(request, motion.omega)
         return tr
-
-    def constants(self, request: Request, values, trajectory) -> list[Constant]:
-        """The moments' ratios kᵢ = (I_j − I_k)/Iᵢ that the answer's ω follows (the moments' scale does not
-        show in torque-free ω): the least-squares fit of each sample interval's change of ω to Euler's
-        equations, within a bound derived from the lecture step's exact update
-        (:mod:`models.rigid_body_3d_constants`)."""
-        return read_ratios(request, trajectory)
 
     def derived_values(self, request: Request, result: Result) -> dict[str, Any]:
         traj = result.trajectory

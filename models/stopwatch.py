@@ -13,8 +13,7 @@ The semantics are the course's ``CStopWatch`` class, whose ``checkAndComputeDT``
 - the total elapsed time (start to now, to the pause, or to the end) excludes pauses, since a resume
   moves the start forward.
 
-Truth: those rules in exact Fractions of the decimal clock readings, in µs.  Recognised mistakes: counting
-paused time, and the other convention, which puts the slice before a pause in the paused frame.
+Truth: those rules in exact Fractions of the decimal clock readings, in µs.
 """
 
 from __future__ import annotations
@@ -22,7 +21,8 @@ from __future__ import annotations
 from fractions import Fraction
 from typing import Any
 
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm import mutation
+from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth
 from pbm.protocol import Request
 
 from .common import NAN, list_err
@@ -80,27 +80,6 @@ def stopwatch_truth(req: Request) -> Truth:
                                             ("frame_dt_error_max", "total_elapsed_error_max", "elapsed_error")})
 
 
-def _counting_pauses(req: Request) -> dict[str, Any]:
-    return replay([ev for ev in req.params["events"] if ev["event"] not in ("pause", "resume")])
-
-
-def _slice_in_paused_frame(req: Request) -> dict[str, Any]:
-    """The other convention: each frame's dt is the running time since the previous frame, so the slice
-    before a pause arrives with the first frame inside it (and the rest of a stopped run with the frame
-    after the stop)."""
-    out = replay(req.params["events"])
-    totals, dts, prev = out["total_elapsed_us"], [], 0.0
-    starts = iter([ev for ev in req.params["events"] if ev["event"] in ("start", "frame")])
-    for ev in starts:  # a start resets the running time the next frame is measured from
-        if ev["event"] == "start":
-            prev = 0.0
-            continue
-        total = totals[len(dts)]
-        dts.append(total - prev)
-        prev = total
-    return {"frame_dt_us": dts}
-
-
 def _elapsed_error(i) -> float:
     return abs(float(i.values.get("elapsed_us", NAN)) - i.truth.values["elapsed_us"])
 
@@ -130,15 +109,22 @@ class Stopwatch(ModelSpec):
     )
     primary = None
     engine_note = "not a physics-engine model: the StopWatch is clock bookkeeping"
-    mistakes = (
-        Mistake("counts_paused_time",
-                "your StopWatch counts paused time: between pause() and resume() the time must not advance"
-                " (checkAndComputeDT is 0 while paused, and resume() moves the start and the last check forward"
-                " by the pause)", _counting_pauses),
-        Mistake("slice_in_paused_frame",
-                "your frame dt follows the other convention: it counts the time before a pause in the first frame"
-                " inside the pause; the course's CStopWatch returns 0 while paused and leaves its last check alone,"
-                " so that slice arrives with the first frame after resume()", _slice_in_paused_frame),
+    # -- mistake operators (pbm.mutation) --
+    sites = (
+        mutation.choice("watch.pause", "the pause", "between pause() and resume() time does not advance:"
+                        " checkAndComputeDT is 0 while paused, and resume() moves the start and the last check"
+                        " forward by the pause",
+                        ("ignored", "with paused time counted (pause() and resume() changing nothing)"),
+                        ("not_moved", "with resume() not moving the start and the last check forward (the pause"
+                                      " comes back in the next frame's dt and in the elapsed time)")),
+        mutation.choice("watch.frame", "the frame dt", "checkAndComputeDT returns 0 while paused and leaves its last"
+                        " check alone, so the time before a pause arrives with the first frame after resume()",
+                        ("running", "with the other convention: each frame's dt is the running time since the"
+                                    " previous frame, so the slice before a pause arrives in the paused frame")),
+        mutation.choice("watch.stop", "stop() while paused", "stop() resumes first if paused, then records the end",
+                        ("no_resume", "with stop() while paused not resuming first (the pause is counted)")),
+        mutation.choice("watch.start", "start() while running", "start() is ignored while the watch runs",
+                        ("restart", "with start() restarting a running watch")),
     )
     example = DocExample("stopwatch", None, None)
     doc = """\

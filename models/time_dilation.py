@@ -13,7 +13,8 @@ from decimal import Decimal, localcontext
 from typing import Any
 
 from comparisons.criteria import criterion, num
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm import mutation
+from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth
 from pbm.protocol import Request
 
 from .common import NAN, positive
@@ -90,26 +91,6 @@ def dilation_excess_rel_error(i) -> float:
     return abs(ge - we) / we if we else abs(ge)
 
 
-# -- mistakes -----------------------------------------------------------------------------------------
-
-def _naive_dilation(req: Request) -> dict[str, Any]:
-    p = req.params
-    t = naive_interval(p["interval"], p["v"])
-    return {"dilated_interval": t, "dilation_excess": t - p["interval"]}
-
-
-def _beta_not_squared(req: Request) -> dict[str, Any]:
-    p = req.params
-    t = p["interval"] / math.sqrt(1 - p["v"] / float(C_M_S))
-    return {"dilated_interval": t, "dilation_excess": t - p["interval"]}
-
-
-def _times_sqrt(req: Request) -> dict[str, Any]:
-    p = req.params
-    t = p["interval"] * math.sqrt(1 - (p["v"] / float(C_M_S)) ** 2)
-    return {"dilated_interval": t, "dilation_excess": t - p["interval"]}
-
-
 # -- the hard case --------------------------------------------------------------------------------------
 
 def dilation_hard_case(hc, request, rec, traj):
@@ -142,17 +123,18 @@ class TimeDilation(ModelSpec):
     )
     primary = None
     engine_note = "not a physics-engine model: time dilation is a formula, Δt/√(1 − v²/c²)"
-    mistakes = (
-        Mistake("naive_dilation",
-                "your values match Δt/√(1 − v²/c²) evaluated as written: at v ≪ c, 1 − v²/c² rounds to 1 and"
-                " Δt_e − Δt is lost (and near c the subtraction cancels); use s = √((c − v)(c + v))/c and"
-                " Δt_e − Δt = Δt·β²/(s(1 + s))", _naive_dilation),
-        Mistake("dilation_not_squared",
-                "your values match Δt/√(1 − v/c): the Lorentz factor has the square of the speed ratio,"
-                " Δt_e = Δt/√(1 − v²/c²)", _beta_not_squared),
-        Mistake("dilation_inverted",
-                "your values match Δt·√(1 − v²/c²): the moving clock's interval seen from the Earth is longer,"
-                " divide by the square root", _times_sqrt),
+    # -- mistake operators (pbm.mutation) --
+    sites = (
+        mutation.choice("dilation.form", "the Lorentz factor", "Δt_e = Δt / √(1 − v²/c²), evaluated as"
+                        " Δt / s with s = √((c − v)(c + v))/c",
+                        ("naive", "with √(1 − v²/c²) evaluated as written: at v ≪ c 1 − v²/c² rounds to 1 (and near c"
+                                  " it cancels), so Δt_e − Δt is lost"),
+                        ("not_squared", "with v/c where the slides have v²/c² (Δt/√(1 − v/c))"),
+                        ("inverted", "with Δt multiplied by √(1 − v²/c²) instead of divided: the moving clock's"
+                                     " interval seen from the Earth is longer")),
+        mutation.choice("dilation.excess", "Δt_e − Δt", "Δt_e − Δt = Δt·β² / (s(1 + s)), without subtracting",
+                        ("subtracted", "with Δt_e − Δt computed by subtracting the two nearly equal numbers (at low"
+                                       " speed nothing is left of it)")),
     )
     hard_cases = {"dilation": dilation_hard_case}
     example = DocExample("time_dilation", None, None, {"v": 1.0})

@@ -27,12 +27,18 @@ Rules for writing a model
    compute, or a result missing an output is an error, never a pass.
 7. Say how the report plots it (:attr:`~ModelSpec.plot`), which lecture schemes a faithful
    implementation may use (:attr:`~ModelSpec.schemes`; :attr:`~ModelSpec.course_floats` names the
-   parameters the course's own classes keep in single precision), which classic mistakes grading can recognise
-   (:attr:`~ModelSpec.mistakes`), which constants it can read back from an answer
-   (:meth:`~ModelSpec.constants`) and what the protocol document says about it (:attr:`~ModelSpec.doc`,
+   parameters the course's own classes keep in single precision), which mistakes grading can name
+   (the mistake operators below) and what the protocol document says about it (:attr:`~ModelSpec.doc`,
    :attr:`~ModelSpec.example`).
 8. Hard-case criteria that only make sense for this model go in :attr:`~ModelSpec.hard_cases`.
 9. Name no other model: a model is added by its spec, its reference, a scenario and its test.
+10. Mistake operators (:mod:`pbm.mutation`): :attr:`~ModelSpec.sites` names the places of the reference
+    computation where a student goes wrong (each site the reference asks about is declared, each declared
+    site is asked about); :attr:`~ModelSpec.constants` the parameters a program might hard-code, with
+    :attr:`~ModelSpec.constants_written` the course's own values of them; :attr:`~ModelSpec.more_operators`
+    mistakes no site expresses (a derived input computed otherwise, an answer in another convention).
+11. Every output is graded by some case of the default rubric, or listed in :attr:`~ModelSpec.informational`
+    with the reason it is not.
 
 Units are SI throughout; every unit is spelled out in the spec.
 """
@@ -48,6 +54,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .errors import UnknownNameError
+from .mutation import Operator, Site, Written
 from .protocol import Request, Result
 
 
@@ -77,6 +84,8 @@ class Shape:
     dims: tuple[int | str, ...]
     unit: str
     doc: str
+    #: "quaternion": unit quaternions (w, x, y, z) in the last dimension, compared as rotations (q and −q agree)
+    kind: str = ""
 
 
 @dataclass(frozen=True)
@@ -164,46 +173,6 @@ class Scheme:
 
 
 @dataclass(frozen=True)
-class Mistake:
-    """A classic mistake: what a program making it answers (its values), and what to tell its author."""
-
-    name: str
-    message: str
-    values: Callable[[Request], dict[str, Any]]
-
-
-@dataclass(frozen=True)
-class Constant:
-    """A constant of the model as an implementation's own answer shows it, beside the request's value.
-
-    ``estimate`` is read from the answer (g from the velocity's slope, e from the rebound speeds, …) by
-    :meth:`ModelSpec.constants`; it differs from ``expected`` (what the request gives) when
-    ``|estimate − expected| > tolerance``, a bound derived from the lecture scheme's error at the
-    request's dt and from rounding (``why``).  ``param`` (and ``index`` into it) names the request
-    parameter it comes from, so feedback on a hidden case can say the constant matches a public value
-    without showing the hidden one.
-    """
-
-    name: str  # "g", "restitution", "kd"
-    symbol: str  # how feedback writes it: "g", "e", "k_d"
-    unit: str  # as feedback writes it: "m/s²"
-    estimate: float
-    expected: float
-    tolerance: float
-    why: str
-    source: str  # "from the slope of your velocity"
-    advice: str  # "read g from the request"
-    param: str | None = None
-    index: int | None = None
-
-    @property
-    def differs(self) -> bool:
-        """A finite estimate beyond the tolerance of the request's value."""
-        return (math.isfinite(self.estimate) and math.isfinite(self.expected)
-                and abs(self.estimate - self.expected) > self.tolerance)
-
-
-@dataclass(frozen=True)
 class DocExample:
     """The worked example of the protocol document: a scenario at a tiny size."""
 
@@ -250,7 +219,18 @@ class ModelSpec:
     #: float32 (a 7-digit constant is not another scheme), and says so
     course_floats: ClassVar[dict[str, str]] = {}
     signature: ClassVar[Signature | None] = None
-    mistakes: ClassVar[tuple[Mistake, ...]] = ()
+    # -- mistake operators (pbm.mutation; rule 10) ----------------------------------------------------------
+    #: the places of the reference computation where a student goes wrong, each with the slides' formula
+    sites: ClassVar[tuple[Site, ...]] = ()
+    #: parameters a program might hard-code: param → (symbol, unit) as feedback writes them ("g", "m/s²")
+    constants: ClassVar[dict[str, tuple[str, str]]] = {}
+    #: the course's own values of those constants (g = −10 m/s² in its C++ code); the visible scenarios'
+    #: values are candidates too, without being listed here
+    constants_written: ClassVar[tuple[Written, ...]] = ()
+    #: mistakes no site expresses: a derived input computed otherwise, an answer in another convention
+    more_operators: ClassVar[tuple[Operator, ...]] = ()
+    #: outputs no check grades, each with the reason (rule 11)
+    informational: ClassVar[dict[str, str]] = {}
     hard_cases: ClassVar[dict[str, HardCaseFn]] = {}
     engine_note: ClassVar[str | None] = None  # why a physics engine does not simulate it, if it does not
     doc: ClassVar[str] = ""  # the model's section of docs/protocol.md (Markdown)
@@ -295,17 +275,6 @@ class ModelSpec:
         tr = self.truths[self.general_truth](request)
         tr.notes.insert(0, f"{name} does not apply here ({why}): {self.general_truth} instead")
         return tr
-
-    # -- grading --------------------------------------------------------------------------------------
-    def constants(self, request: Request, values: Mapping[str, Any],
-                  trajectory: Mapping[str, Any] | None) -> list[Constant]:
-        """The model's constants (g, a drag coefficient, a restitution, …) as estimated from an
-        implementation's own answer to ``request`` — its ``values`` and ``trajectory`` — each with the
-        request's value and the tolerance within which the lecture's scheme at that dt would give it
-        (default: none).  Grading names those that differ ("your free fall matches g = −10.00 m/s²").
-        An estimate that cannot be made (a missing or misshapen output) is left out; this never raises
-        for an implementation's answer."""
-        return []
 
     # -- evaluation -----------------------------------------------------------------------------------
     def derived_values(self, request: Request, result: Result) -> dict[str, Any]:
@@ -368,4 +337,13 @@ def problems(spec: ModelSpec) -> list[str]:
     for k in spec.course_floats:
         if k not in spec.params:
             out.append(f"model {name}: course_floats names {k!r}, which is not a parameter")
+    sites = [s.name for s in spec.sites]
+    if len(set(sites)) != len(sites):
+        out.append(f"model {name} declares a site twice")
+    for k in (*spec.constants, *(w.param for w in spec.constants_written)):
+        if k not in spec.params:
+            out.append(f"model {name}: constant {k!r} is not a parameter")
+    for k in spec.informational:
+        if k not in keys:
+            out.append(f"model {name}: informational names {k!r}, which is not an output")
     return out

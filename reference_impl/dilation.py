@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+from pbm import mutation
+
 C_M_S = 299_792_458.0  # speed of light, m/s (exact by definition of the metre)
 
 
@@ -45,13 +47,28 @@ def lorentz_factor(v_m_s: float, c_m_s: float = C_M_S) -> float:
     return 1.0 / sqrt_one_minus_beta2(v_m_s, c_m_s)
 
 
+#: the forms a program might use instead of the stable one (mistake operators, pbm.mutation): Δt_e from v, c, Δt
+OTHER_FORMS = {
+    "naive": lambda dt, v, c: dt / math.sqrt(1.0 - v**2 / c**2),
+    "not_squared": lambda dt, v, c: dt / math.sqrt(1 - v / c),
+    "inverted": lambda dt, v, c: dt * math.sqrt(1 - (v / c) ** 2),
+}
+
+
 def dilated_interval(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
     """Δt_e = Δt · γ, stable for every 0 ≤ v < c (s)."""
+    form = mutation.variant("dilation.form")
+    if form is not None:
+        _beta(v_m_s, c_m_s)
+        return OTHER_FORMS[form](dt_s, v_m_s, c_m_s)
     return dt_s / sqrt_one_minus_beta2(v_m_s, c_m_s)
 
 
 def dilation_excess(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
-    """Δt_e − Δt = Δt (γ − 1) = Δt β² / (s (1 + s)), without cancellation (s)."""
+    """Δt_e − Δt = Δt (γ − 1) = Δt β² / (s (1 + s)), without cancellation (s).  (A program that computes
+    Δt_e another way, or subtracts the two, gets Δt_e − Δt by subtraction: the mistake operators' sites.)"""
+    if mutation.variant("dilation.form") is not None or mutation.variant("dilation.excess") == "subtracted":
+        return dilated_interval(dt_s, v_m_s, c_m_s) - dt_s
     b = _beta(v_m_s, c_m_s)
     s = sqrt_one_minus_beta2(v_m_s, c_m_s)
     return dt_s * (b * b) / (s * (1.0 + s))

@@ -14,12 +14,12 @@ from functools import cache
 
 import numpy as np
 
-from pbm import __version__
+from pbm import __version__, mutation
 from pbm.protocol import Implementation, Request, Result, StepTimer
 
 from . import ANSWERS, dilation, inertia, kinematics, light_clock, mass, newton, stopwatch
 from .particles import ParticleSystem
-from .rigid2d import Hovercraft, thrusters_from, thrusters_on_at
+from .rigid2d import Hovercraft, fly, schedule_at_step, thrusters_from
 from .rigid3d import RigidBody3D, quaternion_from_matrix
 from .simulator import Simulator
 
@@ -101,14 +101,22 @@ class ReferenceEngine(Implementation):
         t = steps·dt; returns (mean trajectory, final positions, final velocities, wall seconds)."""
         g = np.asarray(request.params["g"], dtype=float)
         x0, v0 = np.asarray(x0, dtype=float).reshape(-1, 3), np.asarray(v0, dtype=float).reshape(-1, 3)
+        g_x = g * mutation.coef("kinematic.half")  # the ½ of ½gt² (mistake operators: pbm.mutation)
+        late = mutation.shift("kinematic.time")  # t = k·dt after k steps
         timer = StepTimer()
         with timer:
             ts = request.sample_times()
-            xs = [kinematics.position(t, x0, v0, g).mean(axis=0) for t in ts]
-            vs = [kinematics.velocity(t, v0, g).mean(axis=0) for t in ts]
-            T = request.steps * request.dt
-            x, v = kinematics.position(T, x0, v0, g), kinematics.velocity(T, v0, g)
+            tk = ts if not late else (np.asarray(request.sample_steps(), dtype=float) + late) * request.dt
+            xs = [kinematics.position(t, x0, v0, g_x).mean(axis=0) for t in tk]
+            vs = [kinematics.velocity(t, v0, g).mean(axis=0) for t in tk]
+            T = (request.steps + late) * request.dt
+            x, v = kinematics.position(T, x0, v0, g_x), kinematics.velocity(T, v0, g)
         return {"t": ts.tolist(), "position": xs, "velocity": vs}, x, v, timer.wall_s
+
+    @staticmethod
+    def _mean(x: np.ndarray) -> list[float]:
+        """The particles' mean (their sum where a mistake operator asks for it)."""
+        return (x.sum(axis=0) if mutation.variant("system.mean") == "sum" else x.mean(axis=0)).tolist()
 
     def run_particle(self, request: Request) -> Result:
         p = request.params
@@ -126,15 +134,13 @@ class ReferenceEngine(Implementation):
         v0 = np.asarray(p["initial_velocities"], dtype=float)
         if self.variant != "semi_implicit":  # the slides' explosion is kinematic (§1.2)
             _traj, x, v, wall = self._kinematic(request, np.tile(p["x0"], (len(v0), 1)), v0)
-            values = {"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
-                      "final_positions": x.tolist()}
+            values = {"final_position": self._mean(x), "final_velocity": self._mean(v), "final_positions": x.tolist()}
             return self.result(request, values, wall_s=wall, steps=request.steps)
         system = ParticleSystem(np.tile(p["x0"], (len(v0), 1)), v0, p["g"])
         timer = StepTimer()
         with timer:
             system.step_many(request.dt, request.steps)
-        values = {"final_position": system.x.mean(axis=0).tolist(),
-                  "final_velocity": system.v.mean(axis=0).tolist(),
+        values = {"final_position": self._mean(system.x), "final_velocity": self._mean(system.v),
                   "final_positions": system.x.tolist()}
         return self.result(request, values, wall_s=timer.wall_s, steps=request.steps)
 
@@ -148,6 +154,7 @@ class ReferenceEngine(Implementation):
         apexes, impacts = [], []
         top, prev_vy = system.x[0, 1], system.v[0, 1]
         ts, xs, vs = [0.0], [system.x[0].copy()], [system.v[0].copy()]
+        late = mutation.shift("bounce.impact_time")  # the impact of step k is at k·dt
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
@@ -156,7 +163,7 @@ class ReferenceEngine(Implementation):
                 system.step(dt)
                 y, vy = system.x[0, 1], system.v[0, 1]
                 if system.bounces[0] != before and not lying:  # an impact in this step
-                    impacts.append(k * dt)
+                    impacts.append((k + late) * dt)
                 if prev_vy > 0 >= vy and impacts:  # rising → falling after an impact: an apex
                     apexes.append(top)
                 top = y if system.bounces[0] != before else max(top, y)
@@ -178,20 +185,16 @@ class ReferenceEngine(Implementation):
                            thrusters=thrusters_from(p["thrusters"]), applied_torque=p["applied_torque"])
         dt, samples = request.dt, set(request.sample_steps())
         traj = {"t": [0.0], "position": [vec3(craft.x)], "velocity": [vec3(craft.v)],
-                "angle": [craft.angle], "angular_velocity": [craft.omega]}
-        schedule = p["schedule"]
+                "angle": [float(craft.angle)], "angular_velocity": [float(craft.omega)]}
         timer = StepTimer()
         with timer:
-            for k in range(request.steps):
-                on = thrusters_on_at(schedule, k * dt)
-                craft.on = {name: (name in on) for name, _, _ in craft.thrusters}
-                craft.simulate(dt)
-                if k + 1 in samples:
-                    traj["t"].append((k + 1) * dt)
-                    traj["position"].append(vec3(craft.x))
-                    traj["velocity"].append(vec3(craft.v))
-                    traj["angle"].append(craft.angle)
-                    traj["angular_velocity"].append(craft.omega)
+            rows = fly(craft, schedule_at_step(p["schedule"], dt), dt, request.steps, samples)
+        for k, x, y, vx, vy, angle, omega in rows:
+            traj["t"].append(k * dt)
+            traj["position"].append([x, y, 0.0])
+            traj["velocity"].append([vx, vy, 0.0])
+            traj["angle"].append(angle)
+            traj["angular_velocity"].append(omega)
         values = {"final_position": vec3(craft.x), "final_velocity": vec3(craft.v),
                   "final_angle": craft.angle, "final_angular_velocity": craft.omega}
         return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)

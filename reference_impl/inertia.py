@@ -34,7 +34,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .shapes import Box, Capsule, Cylinder, Shape, Sphere, SphericalShell
+from pbm import mutation
+
+from .shapes import Box, Capsule, Cylinder, Shape, Sphere
 
 # -- closed forms (principal moments, kg·m²) ---------------------------------------------------
 
@@ -108,6 +110,9 @@ def rectangle(m: float, a: float, b: float) -> NDArray[np.float64]:
 def formula(shape: str, mass: float, dims: dict[str, float]) -> NDArray[np.float64]:
     """Principal moments (I_xx, I_yy, I_zz) in kg·m² of a named shape (a lamina lies in the x–y plane)."""
     d = dims
+    other = mutation.variant(f"inertia.{shape}")  # another formula (mistake operators: pbm.mutation)
+    if other is not None:
+        return OTHER_FORMULAS[shape][other](mass, d)
     match shape:
         case "sphere":
             return solid_sphere(mass, d["radius"])
@@ -128,6 +133,37 @@ def formula(shape: str, mass: float, dims: dict[str, float]) -> NDArray[np.float
         case "rectangle":
             return rectangle(mass, *d["size"])
     raise ValueError(f"unknown shape {shape!r}")
+
+
+def _in_plane_zero(moments: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.array([0.0, 0.0, moments[2]])
+
+
+def _capsule_no_offset(m: float, r: float, length: float) -> NDArray[np.float64]:
+    """The caps' moments about their own centre, without the parallel-axis term."""
+    mc, ms = capsule_masses(m, r, length)
+    ixx = mc * (r**2 / 4 + length**2 / 12) + ms * (2 / 5 * r**2)
+    return np.array([ixx, ixx, mc * r**2 / 2 + 2 / 5 * ms * r**2])
+
+
+#: shape → the formulas a program might use in its place (the mistake operators' ``inertia.<shape>`` sites)
+OTHER_FORMULAS = {
+    "cylinder": {"third": lambda m, d: np.array([m * d["radius"] ** 2 / 4 + m * d["length"] ** 2 / 3] * 2
+                                                + [m * d["radius"] ** 2 / 2]),
+                 "no_radius": lambda m, d: np.array([m * d["length"] ** 2 / 12] * 2 + [m * d["radius"] ** 2 / 2]),
+                 "half": lambda m, d: np.full(3, m * d["radius"] ** 2 / 2)},
+    "sphere": {"shell": lambda m, d: spherical_shell(m, d["radius"])},
+    "shell": {"solid": lambda m, d: solid_sphere(m, d["radius"])},
+    "box": {"third": lambda m, d: box(m, *d["size"]) * 4,
+            "swapped_xz": lambda m, d: box(m, *d["size"])[::-1].copy()},
+    "rod": {"end": lambda m, d: np.array([m * d["length"] ** 2 / 3] * 2 + [0.0])},
+    "capsule": {"no_caps": lambda m, d: solid_cylinder(m, d["radius"], d["length"]),
+                "no_offset": lambda m, d: _capsule_no_offset(m, d["radius"], d["length"])},
+    "disc": {"ring": lambda m, d: ring(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(disc(m, d["radius"]))},
+    "ring": {"disc": lambda m, d: disc(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(ring(m, d["radius"]))},
+    "rectangle": {"in_plane_zero": lambda m, d: _in_plane_zero(rectangle(m, *d["size"])),
+                  "sides_swapped": lambda m, d: rectangle(m, *d["size"])[[1, 0, 2]]},
+}
 
 
 # -- numerical I = ∫ r² dm ----------------------------------------------------------------------

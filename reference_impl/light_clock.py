@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from pbm import mutation
+
 from .dilation import C_M_S, _beta
 
 
@@ -33,6 +35,9 @@ def simulate(mirror_distance_m: float, v_m_s: float, ticks: int = 10, c_m_s: flo
     _beta(v_m_s, c_m_s)
     L = mirror_distance_m
     uy = math.sqrt((c_m_s - v_m_s) * (c_m_s + v_m_s))  # vertical speed in the Earth frame, m/s
+    if mutation.variant("clock.vertical") == "c":  # (mistake operators: pbm.mutation)
+        uy = c_m_s
+    mirror_at_start = mutation.variant("clock.mirror") == "start"
     ux = v_m_s
     t = x = y = 0.0
     direction = 1.0
@@ -46,8 +51,10 @@ def simulate(mirror_distance_m: float, v_m_s: float, ticks: int = 10, c_m_s: flo
         path += math.hypot(dx, dy)
         speed_err = max(speed_err, abs(math.hypot(ux, uy) - c_m_s) / c_m_s)
         t, x, y = t + leg_t, x + dx, target_y
-        miss = max(miss, abs(x - v_m_s * t))  # the mirror is at x = v t
+        miss = max(miss, abs(x - v_m_s * (t - leg_t if mirror_at_start else t)))  # the mirror is at x = v t
         direction = -direction
-    return LightClockTrace(ticks=ticks, tick_period_earth_s=t / ticks, tick_period_ship_s=2 * L / c_m_s,
+    per = ticks * (2 if mutation.variant("clock.period") == "per_leg" else 1)
+    return LightClockTrace(ticks=ticks, tick_period_earth_s=t / per,
+                           tick_period_ship_s=mutation.coef("clock.proper") * 2 * L / c_m_s,
                            path_length_per_tick_m=path / ticks, max_photon_speed_error=speed_err,
                            max_mirror_miss_m=miss)

@@ -10,6 +10,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbm import mutation
+
 from .shapes import Shape
 
 
@@ -21,7 +23,9 @@ def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.f
         raise ValueError(f"positions must be (n, d) and masses (n,), got {x.shape} and {m.shape}")
     if np.any(m <= 0):
         raise ValueError("every mass must be positive (kg)")
-    return (m[:, None] * x).sum(axis=0) / m.sum()
+    w = np.ones_like(m) if mutation.variant("com.weights") == "count" else m  # (mistake operators: pbm.mutation)
+    below = {None: w.sum(), "count": float(len(m)), "none": 1.0}[mutation.variant("com.divide")]
+    return (w[:, None] * x).sum(axis=0) / below
 
 
 def total_mass(masses_kg: ArrayLike) -> float:

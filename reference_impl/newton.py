@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbm import mutation
+
 
 def net_force(forces_n: ArrayLike) -> NDArray[np.float64]:
     """f_net = Σ fᵢ, N.  ``forces_n`` is (n, 3)."""
@@ -19,11 +21,15 @@ def acceleration(forces_n: ArrayLike, mass_kg: float) -> NDArray[np.float64]:
     """a = f_net / m, m/s²."""
     if not mass_kg > 0:
         raise ValueError(f"mass must be positive (kg), got {mass_kg}")
+    if mutation.variant("newton.acceleration") == "times":  # (mistake operators: pbm.mutation)
+        return net_force(forces_n) * mass_kg
     return net_force(forces_n) / mass_kg
 
 
 def linear_momentum(mass_kg: float, velocity_m_s: ArrayLike) -> NDArray[np.float64]:
     """G = m v, kg·m/s."""
+    if mutation.variant("newton.linear") == "dropped":
+        return np.asarray(velocity_m_s, dtype=float)
     return mass_kg * np.asarray(velocity_m_s, dtype=float)
 
 
@@ -31,6 +37,8 @@ def torque(r_m: ArrayLike, f_n: ArrayLike) -> NDArray[np.float64]:
     """τ = r × f, N·m (rows of r and f are paired; returns the sum over pairs)."""
     r = np.asarray(r_m, dtype=float).reshape(-1, 3)
     f = np.asarray(f_n, dtype=float).reshape(-1, 3)
+    if mutation.variant("newton.torque") == "swapped":
+        return np.cross(f, r).sum(axis=0)
     return np.cross(r, f).sum(axis=0)
 
 
@@ -39,6 +47,10 @@ def angular_momentum(r_m: ArrayLike, masses_kg: ArrayLike, v_m_s: ArrayLike) -> 
     r = np.asarray(r_m, dtype=float).reshape(-1, 3)
     v = np.asarray(v_m_s, dtype=float).reshape(-1, 3)
     m = np.asarray(masses_kg, dtype=float).reshape(-1)
+    if mutation.variant("newton.momentum_mass") == "dropped":
+        m = np.ones_like(m)
+    if mutation.variant("newton.momentum") == "swapped":
+        return np.cross(m[:, None] * v, r).sum(axis=0)
     return np.cross(r, m[:, None] * v).sum(axis=0)
 
 

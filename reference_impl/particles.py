@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbm import mutation
+
 
 class ParticleSystem:
     """n particles of equal mass under a uniform acceleration; arrays are (n, 3), SI units.
@@ -27,17 +29,34 @@ class ParticleSystem:
         self.g = np.asarray(gravity_m_s2, dtype=float).reshape(3)
         self.restitution = restitution
         self.bounces = np.zeros(len(self.x), dtype=int)
+        # mistake operators (pbm.mutation): the slides' step unless grading asks for a mutant
+        self._explicit = mutation.variant("euler.update") == "explicit"
+        self._gravity = mutation.coef("euler.gravity")
+        self._reflect = mutation.variant("bounce.reflect") if restitution is not None else None
+        self._rebound = mutation.variant("bounce.rebound") if restitution is not None else None
+        self._mutated = self._explicit or self._gravity != 1.0
 
     def step(self, dt: float) -> None:
         """One semi-implicit Euler step of dt seconds, then the slides' bounce."""
-        self.v += self.g * dt
-        self.x += self.v * dt
+        if self._mutated:
+            self._mutated_step(dt)
+        else:
+            self.v += self.g * dt
+            self.x += self.v * dt
         if self.restitution is not None:
             self._bounce()
 
+    def _mutated_step(self, dt: float) -> None:
+        """The step with one of its sites changed: the gravity term's coefficient, or x moved first."""
+        if self._explicit:
+            self.x += self.v * dt
+        self.v += self.g * (self._gravity * dt)
+        if not self._explicit:
+            self.x += self.v * dt
+
     def step_many(self, dt: float, n: int) -> None:
         """n steps of dt seconds; the hot loop of the models without a ground is in place."""
-        if self.restitution is not None:
+        if self.restitution is not None or self._mutated:
             for _ in range(n):
                 self.step(dt)
             return
@@ -50,9 +69,15 @@ class ParticleSystem:
         e = self.restitution
         below = self.x[:, 1] < 0
         if below.any():
-            self.x[below, 1] *= -e
+            if self._reflect is None:
+                self.x[below, 1] *= -e
+            elif self._reflect == "no_e":
+                self.x[below, 1] *= -1.0
             falling = below & (self.v[:, 1] < 0)
-            self.v[falling, 1] *= -e
+            if self._rebound is None:
+                self.v[falling, 1] *= -e
+            else:
+                self.v[falling, 1] *= {"twice": -e * e, "no_e": -1.0}[self._rebound]
             self.bounces += falling
 
 

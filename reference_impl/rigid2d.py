@@ -11,10 +11,13 @@ The thrusters (name, rᵢ, fᵢ) are the scene's: the scenario file lists them (
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from pbm import mutation
 
 #: (name, r local m, f local N) of one thruster
 Thruster = tuple[str, tuple[float, float], tuple[float, float]]
@@ -88,8 +91,73 @@ class Hovercraft(RigidBody2D):
         return force, torque
 
     def simulate(self, dt: float) -> None:
-        force, torque = self.forces()
-        self.integrate(force, torque, dt)
+        """One step of ``CHovercraft::simulate`` with the thrusters that are on (:func:`fly`)."""
+        on = {name for name, state in self.on.items() if state}
+        fly(self, lambda _k: on, dt, 1)
+
+
+#: one recorded state: (step k, x, y, vx, vy, Ω, ω) after k steps
+State = tuple[int, float, float, float, float, float, float]
+
+
+def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, steps: int,
+        samples: set[int] = frozenset()) -> list[State]:
+    """``steps`` steps of ``CHovercraft::simulate`` (module docstring) in floats, leaving ``craft`` in the
+    final state; ``on_at_step(k)`` gives the thrusters on at step k = 0 … steps − 1.  Returns the states after
+    the steps in ``samples``.
+
+    The arithmetic is the slides' in their order (F = Σ R(Ω)f − k_d·v, τ = τ₀ + Σ (r × f)_z − k_d·ω, then
+    v, x, ω, Ω); the mistake operators' sites (:mod:`pbm.mutation`) change one thing of it when grading asks.
+    """
+    m, inertia = craft.mass, craft.inertia
+    c_both = mutation.coef("hover.drag")
+    kd_v = craft.drag * mutation.coef("hover.drag_v") * c_both
+    kd_w = craft.drag * mutation.coef("hover.drag_w") * c_both
+    applied = craft.applied_torque * mutation.coef("hover.applied")
+    frame = mutation.variant("hover.rotate")  # None, "local", "inverse"
+    swapped = mutation.variant("hover.torque") == "swapped"
+    world_torque = mutation.variant("hover.torque_frame") == "world"
+    update = mutation.variant("hover.update")  # None, "explicit", "explicit_x", "explicit_angle"
+    if mutation.variant("hover.inertia") == "mass":
+        inertia = m
+    old_x, old_angle = update in ("explicit", "explicit_x"), update in ("explicit", "explicit_angle")
+    # each thruster: (name, r, f local, its torque (r × f)_z in the body frame)
+    table = [(name, r, f, (r[1] * f[0] - r[0] * f[1]) if swapped else (r[0] * f[1] - r[1] * f[0]))
+             for name, r, f in craft.thrusters]
+    x, y = float(craft.x[0]), float(craft.x[1])
+    vx, vy = float(craft.v[0]), float(craft.v[1])
+    angle, omega = float(craft.angle), float(craft.omega)
+    rows: list[State] = []
+    for k in range(steps):
+        on = on_at_step(k)
+        if frame == "local":
+            c, s = 1.0, 0.0
+        else:
+            c, s = float(np.cos(angle)), float(np.sin(angle))
+            if frame == "inverse":
+                s = -s
+        fx = fy = 0.0
+        torque = applied
+        for name, r, f, tq in table:
+            if name in on:
+                wx, wy = c * f[0] - s * f[1], s * f[0] + c * f[1]  # R(Ω)·f
+                fx += wx
+                fy += wy
+                torque += (r[0] * wy - r[1] * wx) if world_torque else tq
+        fx = fx - kd_v * vx
+        fy = fy - kd_v * vy
+        torque += -kd_w * omega
+        ovx, ovy, oomega = vx, vy, omega
+        vx = vx + (dt / m) * fx
+        vy = vy + (dt / m) * fy
+        x = x + dt * (ovx if old_x else vx)
+        y = y + dt * (ovy if old_x else vy)
+        omega = omega + (dt / inertia) * torque
+        angle = angle + dt * (oomega if old_angle else omega)
+        if k + 1 in samples:
+            rows.append((k + 1, x, y, vx, vy, angle, omega))
+    craft.x, craft.v, craft.angle, craft.omega = np.array([x, y]), np.array([vx, vy]), angle, omega
+    return rows
 
 
 def thrusters_on_at(schedule: list[dict], t_s: float) -> set[str]:
@@ -98,4 +166,22 @@ def thrusters_on_at(schedule: list[dict], t_s: float) -> set[str]:
     for seg in schedule:
         if seg["start"] <= t_s < seg["end"]:
             on.update(seg["thrusters"])
+    return on
+
+
+def schedule_at_step(schedule: list[dict], dt: float) -> Callable[[int], set[str]]:
+    """The thrusters on at step k (time t = k·dt, before the step: :func:`thrusters_on_at`), with the
+    schedule's sites of the mistake operators (:mod:`pbm.mutation`): the time one step off, a bound
+    included or excluded, or the segments' ends ignored."""
+    late = mutation.shift("hover.switch_time")
+    bound = mutation.variant("hover.schedule")  # None, "end_included", "start_excluded", "no_end"
+    rules = {None: lambda a, t, b: a <= t < b, "end_included": lambda a, t, b: a <= t <= b,
+             "start_excluded": lambda a, t, b: a < t <= b, "no_end": lambda a, t, b: a <= t}
+    if late == 0 and bound is None:
+        return lambda k: thrusters_on_at(schedule, k * dt)
+    inside = rules[bound]
+
+    def on(k: int) -> set[str]:
+        t = (k + late) * dt
+        return {name for seg in schedule if inside(seg["start"], t, seg["end"]) for name in seg["thrusters"]}
     return on

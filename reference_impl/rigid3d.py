@@ -19,6 +19,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbm import mutation
+
 
 def quaternion_from_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:
     """(w, x, y, z) with w ≥ 0; all NaN for a non-finite R (a diverged run)."""
@@ -45,6 +47,17 @@ class RigidBody3D:
         R = np.eye(3) if orientation is None else np.asarray(orientation, dtype=float)
         self._R = [float(x) for x in R.reshape(9)]
         self._steps = 0
+        # the mistake operators' sites (pbm.mutation), read once: the gyroscopic term's coefficient (its
+        # operands swapped reverse it), I⁻¹ left out, ω updated in place, R turned on the other side, by the
+        # old ω, or by another angle.  Unchanged they are exact: c·(I₃ − I₂) with c = 1.0, x / I₁, dt·1.0.
+        I1, I2, I3 = (float(v) for v in I)
+        gyro = mutation.coef("euler.gyro_term") * (-1.0 if mutation.variant("euler.gyro") == "swapped" else 1.0)
+        self._d = (gyro * (I3 - I2), gyro * (I1 - I3), gyro * (I2 - I1))
+        self._div = (1.0, 1.0, 1.0) if mutation.variant("euler.inverse") == "dropped" else (I1, I2, I3)
+        self._in_place = mutation.variant("euler.update") == "in_place"
+        self._world = mutation.variant("orient.product") == "swapped"
+        self._old_w = mutation.variant("orient.velocity") == "old"
+        self._angle = mutation.coef("orient.angle")
 
     @property
     def w(self) -> NDArray[np.float64]:
@@ -57,16 +70,24 @@ class RigidBody3D:
         return np.array(self._R).reshape(3, 3)
 
     def step(self, dt: float, torque_body_n_m: ArrayLike = (0.0, 0.0, 0.0)) -> None:
-        I1, I2, I3 = (float(v) for v in self.I)  # Python floats: an overflow gives inf, silently
-        w1, w2, w3 = self._w
+        d1, d2, d3 = self._d  # I₃ − I₂, I₁ − I₃, I₂ − I₁ (Python floats: an overflow gives inf, silently)
+        I1, I2, I3 = self._div
+        w1, w2, w3 = old = self._w
         t1, t2, t3 = torque_body_n_m
         # α = I⁻¹(τ − ω × Iω), then ω ← ω + α dt
-        w1, w2, w3 = (w1 + dt * (t1 - (I3 - I2) * w2 * w3) / I1,
-                      w2 + dt * (t2 - (I1 - I3) * w3 * w1) / I2,
-                      w3 + dt * (t3 - (I2 - I1) * w1 * w2) / I3)
+        if self._in_place:
+            w1 = w1 + dt * (t1 - d1 * w2 * w3) / I1
+            w2 = w2 + dt * (t2 - d2 * w3 * w1) / I2
+            w3 = w3 + dt * (t3 - d3 * w1 * w2) / I3
+        else:
+            w1, w2, w3 = (w1 + dt * (t1 - d1 * w2 * w3) / I1,
+                          w2 + dt * (t2 - d2 * w3 * w1) / I2,
+                          w3 + dt * (t3 - d3 * w1 * w2) / I3)
         self._w = [w1, w2, w3]
         # R ← R · exp([ω dt]×), Rodrigues: E + a K + b K², K = [ω dt]×
-        x, y, z = w1 * dt, w2 * dt, w3 * dt
+        h = dt * self._angle
+        u1, u2, u3 = old if self._old_w else (w1, w2, w3)
+        x, y, z = u1 * h, u2 * h, u3 * h
         th2 = x * x + y * y + z * z
         if th2 < 1e-16:
             a, b = 1.0, 0.5
@@ -79,6 +100,8 @@ class RigidBody3D:
              a * z + b * x * y, 1 - b * (x * x + z * z), -a * x + b * y * z,
              -a * y + b * x * z, a * x + b * y * z, 1 - b * (x * x + y * y))
         r = self._R
+        if self._world:  # E·R: the body's ω applied in the world frame
+            r, E = E, r
         self._R = [r[3 * i] * E[j] + r[3 * i + 1] * E[3 + j] + r[3 * i + 2] * E[6 + j]
                    for i in range(3) for j in range(3)]
         self._steps += 1

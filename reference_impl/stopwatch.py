@@ -20,6 +20,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from pbm import mutation
+
 Clock = Callable[[], float]  # returns seconds from an arbitrary origin, monotonic
 
 
@@ -31,6 +33,11 @@ class StopWatch:
         self._start = self._end = 0.0  # s
         self._pause_at = 0.0  # s
         self._last_check = 0.0  # s
+        # the mistake operators' sites (pbm.mutation): pauses ignored, resume() moving nothing forward,
+        # stop() while paused without resuming first, start() restarting a running watch
+        self._pauses = mutation.variant("watch.pause")  # None, "ignored", "not_moved"
+        self._stop_paused = mutation.variant("watch.stop")  # None, "no_resume"
+        self._restart = mutation.variant("watch.start") == "restart"
 
     # -- state ------------------------------------------------------------------------------
     def is_running(self) -> bool:
@@ -42,28 +49,30 @@ class StopWatch:
 
     # -- events -----------------------------------------------------------------------------
     def start(self) -> None:
-        if self._started:
+        if self._started and not self._restart:
             return
         self._start = self._last_check = self._clock()
         self._started, self._paused = True, False
 
     def pause(self) -> None:
-        if self._started and not self._paused:
+        if self._started and not self._paused and self._pauses != "ignored":
             self._paused, self._pause_at = True, self._clock()
 
     def resume(self) -> None:
         if not self._paused:
             return
-        length = self._clock() - self._pause_at
-        self._start += length
-        self._last_check += length
+        if self._pauses != "not_moved":
+            length = self._clock() - self._pause_at
+            self._start += length
+            self._last_check += length
         self._paused = False
 
     def stop(self) -> None:
         if not self._started:
             return
-        if self._paused:
+        if self._paused and self._stop_paused is None:
             self.resume()
+        self._paused = False
         self._end = self._clock()
         self._started = False
 
@@ -103,4 +112,20 @@ def replay(events: list[dict]) -> dict[str, list[float] | float]:
             getattr(watch, kind)()
         else:
             raise ValueError(f"unknown stopwatch event {kind!r}")
+    if mutation.variant("watch.frame") == "running":
+        dts = _running_differences(events, totals)
     return {"frame_dt_us": dts, "total_elapsed_us": totals, "elapsed_us": watch.get_elapsed_time()}
+
+
+def _running_differences(events: list[dict], totals: list[float]) -> list[float]:
+    """The other frame-dt convention: each frame's dt is the running time since the previous frame (from the
+    elapsed times), so the slice before a pause arrives with the first frame inside it; a start resets it."""
+    dts, prev = [], 0.0
+    for ev in events:
+        if ev["event"] == "start":
+            prev = 0.0
+        elif ev["event"] == "frame":
+            total = totals[len(dts)]
+            dts.append(total - prev)
+            prev = total
+    return dts

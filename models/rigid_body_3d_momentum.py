@@ -1,0 +1,75 @@
+"""The world-frame angular momentum of the torque-free box: how far the lecture's scheme lets it drift.
+
+H = R·I·ω is constant for the exact motion.  The slides' step — ω ← ω + dt·I⁻¹(−ω × Iω), then
+R ← R·exp([ω·dt]×) with the new ω — has, to first order in dt, ω_k = ω(t_k) + dt·e(t_k) and
+R_k = R(t_k)·exp([dt·ψ(t_k)]×) with ψ the orientation's error in the body frame:
+
+    e' = J(ω)·e − ½ω̈                        (explicit Euler on Euler's equations: local error −½dt²ω̈)
+    ψ' = −ω × ψ + e + ½ω̇,   e(0) = ψ(0) = 0
+
+(one step: exp(−[Ω]×)·exp([dt·ψ]×)·exp([dt·ω_new]×) with the exact increment Ω = dt·ω + ½dt²ω̇ + O(dt³) and
+ω_new = ω + dt·ω̇ + dt·e leaves exp([dt·(ψ − dt·ω × ψ + dt·(e + ½ω̇))]×)).  So the answer's H is off by
+R·dt·(ψ × Iω + I·e) + O(dt²), and its relative drift max_t |H(t) − H(0)|/|H(0)| is at most
+1.25·dt·max_t |ψ × Iω + I·e| / |H| (×1.25 for the O(dt²) remainder, as everywhere) plus the rounding of R
+over the run.  ω(t) is the truth's own motion (Jacobi-elliptic or the ODE); (e, ψ) are integrated by DOP853
+along it, once per parameters (they do not depend on dt).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from comparisons import theory
+from pbm.model import Tolerance
+from pbm.protocol import Request
+
+from .common import params_key
+
+_CACHE: dict[str, tuple[float, Any]] = {}
+
+
+def _derivatives(I: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ω̇, J(ω), ω̈) of ω̇ = I⁻¹(−ω × Iω) (rad/s², 1/s, rad/s³)."""
+    I1, I2, I3 = I
+    w1, w2, w3 = w
+    wd = np.array([(I2 - I3) * w2 * w3 / I1, (I3 - I1) * w3 * w1 / I2, (I1 - I2) * w1 * w2 / I3])
+    J = np.array([[0.0, (I2 - I3) * w3 / I1, (I2 - I3) * w2 / I1],
+                  [(I3 - I1) * w3 / I2, 0.0, (I3 - I1) * w1 / I2],
+                  [(I1 - I2) * w2 / I3, (I1 - I2) * w1 / I3, 0.0]])
+    return wd, J, J @ wd
+
+
+def momentum_error(request: Request, omega) -> np.ndarray:
+    """|ψ × Iω + I·e| at the request's sample times (kg·m²/s per unit dt), ``omega(t)`` the exact ω (k × 3)."""
+    p = request.params
+    I = np.asarray(p["inertia_diagonal"], dtype=float)
+    t = request.sample_times()
+    key = params_key({"inertia_diagonal": p["inertia_diagonal"], "omega0": p["omega0"]})
+    cached = _CACHE.get(key)
+    if cached is None or cached[0] < t[-1]:
+        def rhs(s: float, z: np.ndarray) -> np.ndarray:
+            w = omega(s)[0]
+            wd, J, wdd = _derivatives(I, w)
+            e, psi = z[:3], z[3:]
+            return np.concatenate([J @ e - 0.5 * wdd, -np.cross(w, psi) + e + 0.5 * wd])
+
+        sol = solve_ivp(rhs, (0.0, float(t[-1])), np.zeros(6), method="DOP853", rtol=1e-8, atol=1e-12,
+                        dense_output=True)
+        cached = _CACHE[key] = (float(t[-1]), sol.sol)
+    z = cached[1](t).T
+    w = omega(t)
+    return np.linalg.norm(np.cross(z[:, 3:], I * w) + I * z[:, :3], axis=1)
+
+
+def momentum_drift_tolerance(request: Request, omega) -> Tolerance:
+    """The bound on ``angular_momentum_drift`` (module docstring), relative to |H|."""
+    I = np.asarray(request.params["inertia_diagonal"], dtype=float)
+    H = float(np.linalg.norm(I * np.asarray(request.params["omega0"], dtype=float)))
+    lead = float(np.max(momentum_error(request, omega))) * request.dt / H
+    return Tolerance(theory.REMAINDER_ALLOWANCE * lead + theory.roundoff(request.steps, 1.0),
+                     f"the slides' step turns the orientation by the new ω: H = R·I·ω drifts by dt·|ψ × Iω + I·e| ="
+                     f" {lead:.3g} of |H| at most (e the error of ω, ψ the orientation's, from their variational"
+                     f" equations along the exact motion) ×{theory.REMAINDER_ALLOWANCE}, plus rounding")
