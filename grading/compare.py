@@ -6,7 +6,9 @@ quantity): the same scheme evaluated in another language or another order of ope
 other scheme or any other mistake moves the answer by far more.  Quaternions (``Shape.kind == "quaternion"``)
 are compared as rotations: q and −q are the same orientation.  A model without time steps is compared on
 every value, key by key, to 1e-9 relative (so a 1e-18 s dilation excess is not drowned by a 1 s interval),
-with an allowance of 1e-12 of the key's largest value for round-off near zero.
+with an allowance of 1e-12 of the key's largest value for round-off near zero, and of the absolute bound of
+the key's own check where it has one (:func:`rounding_allowance`: that bound is the rounding of a double
+evaluation, a light clock's accumulated miss, a sum's Higham bound).
 """
 
 from __future__ import annotations
@@ -71,7 +73,7 @@ def difference(case: Any, got: Answer, want: Answer) -> dict[str, Any]:
     model = registry.model(case.model)
     request = case.request
     if request.dt is None:
-        return _static_difference(model, got, want)
+        return _static_difference(model, case.truth, got, want)
     vkeys, tkeys = model.fidelity
     pairs: list[tuple[str, Any, Any, bool]] = [(k, (got.get("trajectory") or {}).get(k),
                                                 (want.get("trajectory") or {}).get(k), True) for k in tkeys]
@@ -107,12 +109,21 @@ def difference(case: Any, got: Answer, want: Answer) -> dict[str, Any]:
             "step": where and where[2], "keys": keys}
 
 
-def _close(a: np.ndarray, b: np.ndarray) -> bool:
+def _close(a: np.ndarray, b: np.ndarray, allow: float) -> bool:
     scale = float(np.max(np.abs(b))) if b.size else 0.0
-    return bool(np.all(np.abs(a - b) <= 1e-9 * np.maximum(np.abs(a), np.abs(b)) + 1e-12 * scale))
+    return bool(np.all(np.abs(a - b) <= 1e-9 * np.maximum(np.abs(a), np.abs(b)) + 1e-12 * scale + allow))
 
 
-def _static_difference(model: Any, got: Answer, want: Answer) -> dict[str, Any]:
+def rounding_allowance(model: Any, truth: Any, key: str) -> float:
+    """The absolute bound of the check on ``key`` alone (a metric in mode ``abs`` over it): that bound is the
+    rounding of a double evaluation (Higham's bound of a sum, the accumulated legs of the light clock), so two
+    faithful answers may differ by it; 0 where there is none."""
+    bounds = [truth.tolerances[m.name].bound for m in model.metrics
+              if m.mode == "abs" and key in m.value_keys and m.name in truth.tolerances]
+    return max(bounds, default=0.0)
+
+
+def _static_difference(model: Any, truth: Any, got: Answer, want: Answer) -> dict[str, Any]:
     keys, where = [], None
     for key in model.values:
         w = (want.get("values") or {}).get(key)
@@ -123,7 +134,7 @@ def _static_difference(model: Any, got: Answer, want: Answer) -> dict[str, Any]:
         except (TypeError, ValueError):
             keys.append(key)
             continue
-        if a.shape != b.shape or not _close(a, b):
+        if a.shape != b.shape or not _close(a, b, rounding_allowance(model, truth, key)):
             keys.append(key)
             where = where or f"{key.replace('_', ' ')} differs"
     return {"diff": None, "bound": None, "where": where, "what": where, "step": None, "keys": keys}

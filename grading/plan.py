@@ -192,8 +192,8 @@ def _mutant_answer(op: mutation.Operator, case: PlannedCase, scheme_impl: Implem
             return None
         result = _run(scheme_impl, replace(request, params=params))
     else:
-        values, trajectory = op.answer(ref["values"], ref["trajectory"])
-        return {"values": values, "trajectory": trajectory}
+        changed = op.answer(request.params, ref["values"], ref["trajectory"])
+        return None if changed is None else {"values": changed[0], "trajectory": changed[1]}
     if result is None:
         return None
     try:
@@ -219,7 +219,7 @@ def _mutants(cases: list[PlannedCase], engines: dict[str, Implementation]) -> di
         by_model.setdefault(c.model, []).append(c)
     for model, mine in by_model.items():
         spec = registry.model(model)
-        ops = [*mutation.operators(spec, published(model)), *spec.more_operators]
+        ops = mutation.operators(spec, published(model))
         for case in mine:
             for scheme in spec.schemes:
                 impl = _engine(engines, scheme.implementation)

@@ -28,7 +28,7 @@ from pbm.model import (
 )
 from pbm.protocol import Request
 
-from .common import EULER_SITES, GRAVITY_WRITTEN, SAMPLE_TIMES, list_err, positive
+from .common import EULER_SITES, GRAVITY_WRITTEN, RUN_SITES, SAMPLE_TIMES, START_WRITTEN, list_err, positive
 
 VEC3 = (3,)
 
@@ -269,9 +269,12 @@ class BouncingBall(ModelSpec):
                         ("no_e", "with the rebound without e (vy ← −vy)")),
         mutation.index("bounce.impact_time", "each impact time", "the impact found in step k is at t = k·dt (the"
                        " time after the step)"),
+        mutation.choice("bounce.apex", "the apex height", "the apex is the highest y since the last impact",
+                        ("turn", "with each apex taken as the height at the step where vy turns")),
+        *RUN_SITES,
     )
-    constants = {"g": ("g", "m/s²"), "restitution": ("e", "")}
-    constants_written = (*GRAVITY_WRITTEN,
+    constants = {"g": ("g", "m/s²"), "restitution": ("e", ""), "v0": ("v₀", "m/s")}
+    constants_written = (*GRAVITY_WRITTEN, START_WRITTEN[1],
                          mutation.Written("restitution", 0.9, "e = 0.9", "the slides' CParticle::simulate"))
     informational = SAMPLE_TIMES
     hard_cases = {"bounce_rest": bounce_rest, "tunnelling": tunnelling}

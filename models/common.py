@@ -118,13 +118,22 @@ KINEMATIC_SITES = (
                    early="one step behind (the time before the step)", late="one step ahead"),
 )
 
+#: every time-stepped reference's recording of its samples (reference_impl.engine.recorded_at)
+RUN_SITES = (
+    mutation.choice("run.sample", "the recorded samples", "the sample at step k is the state after the k-th step",
+                    ("before_step", "with each sample recorded before its step (the state one step behind)")),
+)
+
 #: the trajectory's sample times: not graded (rule 11 of pbm.model)
 SAMPLE_TIMES = {"t": "the sample times k·dt are the request's own; every series is compared at them"}
 
-#: the constants of a particle under gravity a program might hard-code, and the course's own value (its C++ code)
+#: the constants of a particle under gravity a program might hard-code (the start too: the visible cases'),
+#: and the course's own values (its C++ code)
 GRAVITY = {"g": ("g", "m/s²")}
 GRAVITY_WRITTEN = (mutation.Written("g", [0.0, -10.0, 0.0], "g = −10 m/s²", "the course's C++ code"),
                    mutation.Written("g", [0.0, -9.81, 0.0], "g = −9.81 m/s²", "the textbooks"))
+START = {"x0": ("x₀", "m"), "v0": ("v₀", "m/s")}
+START_WRITTEN = (mutation.Written("x0", [0.0, 0.0, 0.0], "x₀ = 0"), mutation.Written("v0", [0.0, 0.0, 0.0], "v₀ = 0"))
 
 
 def finite_all(x: Any) -> bool:

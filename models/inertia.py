@@ -91,8 +91,7 @@ SITES = (
                     ("solid", "with the solid sphere's 2/5·m·r²")),
     mutation.choice("inertia.box", "the box's moments", "I_xx = m(b² + c²)/12, I_yy = m(a² + c²)/12,"
                     " I_zz = m(a² + b²)/12 for edges a, b, c along x, y, z",
-                    ("third", "with m(b² + c²)/3 (about an edge) in place of /12"),
-                    ("swapped_xz", "with I_xx and I_zz exchanged")),
+                    ("third", "with m(b² + c²)/3 (about an edge) in place of /12")),
     mutation.choice("inertia.rod", "the rod's moment", "I = 1/12·m·l² about its centre",
                     ("end", "with 1/3·m·l², the moment about its end")),
     mutation.choice("inertia.capsule", "the capsule's moments", "I_xx = m_c(r²/4 + l²/12) + m_s(2/5·r² + l²/4 +"
@@ -109,8 +108,7 @@ SITES = (
                                       " perpendicular-axis theorem)")),
     mutation.choice("inertia.rectangle", "the rectangle's moments", "I_xx = m·b²/12, I_yy = m·a²/12,"
                     " I_zz = m(a² + b²)/12 for sides a along x, b along y",
-                    ("in_plane_zero", "with the moments about the axes in its plane 0 (I_xx = ∫y² dm, I_yy = ∫x² dm)"),
-                    ("sides_swapped", "with I_xx = m·a²/12 and I_yy = m·b²/12 (the sides exchanged)")),
+                    ("in_plane_zero", "with the moments about the axes in its plane 0 (I_xx = ∫y² dm, I_yy = ∫x² dm)")),
 )
 
 

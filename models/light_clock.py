@@ -89,6 +89,8 @@ class LightClock(ModelSpec):
                         ("c", "with the photon going up and down at c in the Earth frame too (then it is faster"
                               " than light)")),
         mutation.factor("clock.proper", "the 2 of Δt = 2L/c", "Δt = 2L/c: up and down, one tick", 2.0),
+        mutation.index("clock.ticks", "the number of round trips traced", "trace `ticks` round trips, then Δt_e ="
+                       " their time / ticks", early="one short", late="one too many"),
         mutation.choice("clock.period", "the tick", "Δt_e = the time of one round trip (two legs)",
                         ("per_leg", "with the period of one leg (mirror to mirror) instead of a round trip")),
         mutation.choice("clock.mirror", "the mirror's position", "at each reflection the mirror is at x = v·t, the"

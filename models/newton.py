@@ -110,6 +110,9 @@ class Newton(ModelSpec):
     engine_note = "not a physics-engine model: f_net, a, G, τ and H are sums and cross products"
     # -- mistake operators (pbm.mutation) --
     sites = (
+        mutation.Site("newton.forces", "index", "the sum of the forces", "f_net = Σ fᵢ over every force",
+                      (mutation.Alternative("early", "with the sum of the forces one force short (the last one left"
+                                                     " out)", -1),)),
         mutation.choice("newton.acceleration", "the acceleration", "a = f_net / m",
                         ("times", "with f_net·m in place of f_net / m")),
         mutation.choice("newton.linear", "the linear momentum", "G = m·v", ("dropped", "without the mass (G = v)")),

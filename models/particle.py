@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from comparisons import theory
+from pbm import mutation
 from pbm.model import (
     DocExample,
     Metric,
@@ -27,6 +28,9 @@ from .common import (
     EULER_SITES,
     GRAVITY,
     GRAVITY_WRITTEN,
+    RUN_SITES,
+    START,
+    START_WRITTEN,
     KINEMATIC_SITES,
     SAMPLE_TIMES,
     arr,
@@ -146,9 +150,15 @@ class Particle(ModelSpec):
     fidelity = (("final_position", "final_velocity"), ("position", "velocity"))
     signature = Signature(("position", "velocity"), scheme_predictions)
     # -- mistake operators (pbm.mutation) --
-    sites = EULER_SITES + KINEMATIC_SITES
-    constants = GRAVITY
-    constants_written = GRAVITY_WRITTEN
+    sites = EULER_SITES + KINEMATIC_SITES + RUN_SITES
+    constants = {**GRAVITY, **START}
+    more_operators = (mutation.Operator(
+        "gravity_over_mass", "particle", "your answers match the lecture's computation with g divided by the mass: g"
+        " is already the acceleration (v ← v + g·dt); the mass does not change the motion",
+        "your answers match the lecture's computation with g divided by the mass: g is already the acceleration"
+        " (v ← v + g·dt); the mass does not change the motion",
+        params=lambda p: None if p["mass"] == 1 else {**p, "g": [c / p["mass"] for c in p["g"]]}, family="derived"),)
+    constants_written = GRAVITY_WRITTEN + START_WRITTEN
     informational = SAMPLE_TIMES
     example = DocExample("free_fall", 1e-3, 3e-3)
     doc = """\

@@ -24,7 +24,7 @@ from pbm.model import (
 )
 from pbm.protocol import Request
 
-from .common import EULER_SITES, GRAVITY, GRAVITY_WRITTEN, KINEMATIC_SITES, arr, final_error, nonnegative
+from .common import EULER_SITES, GRAVITY, GRAVITY_WRITTEN, KINEMATIC_SITES, START, START_WRITTEN, arr, final_error, nonnegative
 
 VEC3 = (3,)
 
@@ -116,8 +116,8 @@ class ParticleSystem(ModelSpec):
     sites = (*EULER_SITES, *KINEMATIC_SITES,
              mutation.choice("system.mean", "the cloud's mean", "the mean position (1/n)·Σ xᵢ and velocity (1/n)·Σ vᵢ",
                              ("sum", "with the particles' positions and velocities summed instead of averaged")))
-    constants = GRAVITY
-    constants_written = GRAVITY_WRITTEN
+    constants = {**GRAVITY, "x0": START["x0"]}
+    constants_written = (*GRAVITY_WRITTEN, START_WRITTEN[0])
     example = DocExample("particle_explosion", 1e-3, 2e-3, {"n": 2})
     doc = """\
 ### `particle_system` — the explosion (§1.2)

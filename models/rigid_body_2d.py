@@ -38,6 +38,7 @@ from pbm.model import (
 from pbm.protocol import Request
 
 from .common import (
+    RUN_SITES,
     SAMPLE_TIMES,
     final_error,
     first_order_sample_bounds,
@@ -435,6 +436,9 @@ SITES = (
     mutation.term("hover.drag_v", "the drag on v", "F −= k_d·v"),
     mutation.term("hover.drag_w", "the drag on ω", "τ −= k_d·ω"),
     mutation.term("hover.drag", "the drag (on v and on ω)", "F −= k_d·v and τ −= k_d·ω", ops=("sign", "dropped")),
+    mutation.choice("hover.drag_law", "the drag law", "linear drag: F −= k_d·v and τ −= k_d·ω",
+                    ("quadratic_v", "with a quadratic drag −k_d·|v|·v on v in place of the linear −k_d·v"),
+                    ("quadratic", "with quadratic drags −k_d·|v|·v and −k_d·|ω|·ω in place of the linear ones")),
     mutation.choice("hover.rotate", "the thrusters' forces", "F = Σ R(Ω)·f, R(Ω) = [[cos Ω, −sin Ω], [sin Ω, cos Ω]]",
                     ("local", "with the thrusters' forces left in the body frame (not turned by R(Ω))"),
                     ("inverse", "with the thrusters' forces turned the other way, by R(−Ω)")),
@@ -456,16 +460,34 @@ SITES = (
                     ("explicit_angle", "with Ω moved by the angular velocity from before the step")),
     mutation.choice("hover.inertia", "the moment of inertia", "ω ← ω + (dt/I)·τ",
                     ("mass", "with the mass m in place of the moment of inertia I")),
+    *RUN_SITES,
 )
 
+
+def _wrapped(_params: dict, values: dict, trajectory: dict | None) -> tuple[dict, dict | None]:
+    """The angle reported in (−π, π] (a program that wraps Ω)."""
+    wrap = lambda a: float(math.remainder(a, 2 * math.pi))  # noqa: E731
+    v = {**values, "final_angle": wrap(values["final_angle"])}
+    t = None if trajectory is None else {**trajectory, "angle": [wrap(a) for a in trajectory["angle"]]}
+    return v, t
+
+
+MORE = (mutation.Operator("angle_wrapped", "rigid_body_2d", "your angles are the right ones kept in (−π, π]: the"
+                          " protocol asks Ω itself, which turns past ±π (Ω ← Ω + dt·ω, unwrapped)",
+                          "your angles are the right ones kept in (−π, π]: the protocol asks Ω itself, unwrapped",
+                          answer=_wrapped, family="convention"),)
+
 #: the constants a hovercraft program might hard-code, and the course's own values
-CONSTANTS = {"kd": ("k_d", "N·s/m"), "mass": ("m", "kg"), "inertia": ("I", "kg·m²")}
+CONSTANTS = {"kd": ("k_d", "N·s/m"), "mass": ("m", "kg"), "inertia": ("I", "kg·m²"), "x0": ("x₀", "m"),
+             "v0": ("v₀", "m/s"), "angle0": ("Ω₀", "rad"), "omega0": ("ω₀", "rad/s")}
 WRITTEN = (
     mutation.Written("kd", 0.3, "k_d = 0.3 N·s/m", "the course's C++ code"),
     mutation.Written("kd", 0.5, "k_d = 0.5 N·s/m", "the slides"),
     mutation.Written("mass", 1.0, "m = 1 kg", "the slides"),
     mutation.Written("inertia", 1.0, "I = 1 kg·m²", "the slides"),
     mutation.Written("inertia", lambda p: 1.0 / p["kd"] if p["kd"] else p["inertia"], "I = 1/k_d"),
+    mutation.Written("x0", [0.0, 0.0], "x₀ = 0"), mutation.Written("v0", [0.0, 0.0], "v₀ = 0"),
+    mutation.Written("angle0", 0.0, "Ω₀ = 0"), mutation.Written("omega0", 0.0, "ω₀ = 0"),
 )
 
 
@@ -542,6 +564,7 @@ class RigidBody2D(ModelSpec):
     signature = Signature(("position", "velocity", "angle", "angular_velocity"), scheme_predictions)
     # -- mistake operators (pbm.mutation) --
     sites = SITES
+    more_operators = MORE
     constants = CONSTANTS
     constants_written = WRITTEN
     informational = SAMPLE_TIMES

@@ -33,6 +33,7 @@ from pbm.protocol import Request, Result
 
 from .common import (
     NAN,
+    RUN_SITES,
     SAMPLE_TIMES,
     arr,
     first_order_sample_bounds,
@@ -343,6 +344,10 @@ SITES = (
                     " after its update", ("old", "with the orientation turned by the ω from before the step")),
     mutation.term("orient.angle", "the rotation angle |ω|·dt of each step",
                   "Δq = (cos(θ/2), sin(θ/2)·ω/|ω|) with θ = |ω|·dt", ops=("doubled", "halved")),
+    mutation.choice("orient.integrator", "the orientation step", "turn by the rotation itself, Δq = (cos(θ/2),"
+                    " sin(θ/2)·ω/|ω|), θ = |ω|·dt", ("first_order", "with the orientation stepped by q ← q + ½·dt·q ⊗ (0,"
+                                                     " ω), normalised (a first-order step of the rotation)")),
+    *RUN_SITES,
 )
 
 
@@ -362,7 +367,7 @@ def _box_swapped(i: int, j: int):
 
 def _quaternion_as(convert):
     """Every reported quaternion (w, x, y, z) turned into another convention by ``convert``."""
-    def answer(values: dict, trajectory: dict | None) -> tuple[dict, dict | None]:
+    def answer(_params: dict, values: dict, trajectory: dict | None) -> tuple[dict, dict | None]:
         v = {**values, "final_quaternion": convert(values["final_quaternion"])}
         t = None if trajectory is None else {**trajectory, "quaternion": [convert(q) for q in trajectory["quaternion"]]}
         return v, t

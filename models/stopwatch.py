@@ -125,6 +125,11 @@ class Stopwatch(ModelSpec):
                         ("no_resume", "with stop() while paused not resuming first (the pause is counted)")),
         mutation.choice("watch.start", "start() while running", "start() is ignored while the watch runs",
                         ("restart", "with start() restarting a running watch")),
+        mutation.choice("watch.elapsed", "the elapsed time after stop()", "once stopped, the elapsed time runs from"
+                        " the start to the stop", ("now", "with the elapsed time measured to now even after stop()")),
+        mutation.choice("watch.paused_dt", "the frame dt while paused", "checkAndComputeDT is 0 while paused and"
+                        " leaves its last check alone", ("counted", "with checkAndComputeDT measuring the time since"
+                                                                    " the last check while paused")),
     )
     example = DocExample("stopwatch", None, None)
     doc = """\

@@ -36,7 +36,7 @@ import contextlib
 import math
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 # -- sites: declared in a spec, asked by the reference ------------------------------------------------
@@ -170,8 +170,8 @@ class Operator:
     """One mistake as grading uses it: how to make a mutant's answer, and what to tell the student.
 
     ``site`` and ``alternative`` for a change of the code; ``params`` (request params → changed params, or
-    None where it changes nothing) for a constant; ``answer`` (values, trajectory → the same reported
-    otherwise) for a unit.
+    None where it changes nothing) for a constant; ``answer`` (request params, values, trajectory → the same
+    answer reported otherwise, or None where it does not apply) for a unit or a convention.
     """
 
     key: str
@@ -181,7 +181,7 @@ class Operator:
     site: str | None = None
     alternative: Alternative | None = None
     params: Callable[[dict[str, Any]], dict[str, Any] | None] | None = None
-    answer: Callable[[dict[str, Any], dict[str, Any] | None], tuple[dict, dict | None]] | None = None
+    answer: Callable[[dict[str, Any], dict[str, Any], dict[str, Any] | None], tuple[dict, dict | None] | None] | None = None
     family: str = "code"  # "code", "constant", "precision", "unit"
 
 
@@ -193,8 +193,8 @@ def _number(x: Any) -> str:
     """A value as feedback writes it: −9.8 for (0, −9.8, 0) (a vector along one axis), else (x, y, z)."""
     if isinstance(x, (list, tuple)):
         nonzero = [c for c in x if c != 0]
-        if len(nonzero) == 1:
-            return _number(nonzero[0])
+        if len(nonzero) <= 1:
+            return _number(nonzero[0] if nonzero else 0.0)
         return "(" + ", ".join(_number(c) for c in x) + ")"
     return _minus(f"{float(x):g}")
 
@@ -258,8 +258,9 @@ def constant_operators(spec: Any, published: dict[str, list[Any]]) -> list[Opera
     for param, (symbol, unit) in spec.constants.items():
         u = f" {unit}" if unit else ""
         written = [w for w in spec.constants_written if w.param == param]
+        values = [w.value for w in written if not callable(w.value)]
         written += [Written(param, v, f"{symbol} = {_number(v)}{u}", "the visible cases")
-                    for v in published.get(param, [])]
+                    for v in published.get(param, []) if not any(_same(v, w) for w in values)]
         for w in written:
             key = f"constant:{param}={w.text}"
             if key in seen:
@@ -289,7 +290,7 @@ UNIT_CONFUSIONS: dict[str, tuple[tuple[str, float, str], ...]] = {
 def _scaled(keys: tuple[str, ...], tkeys: tuple[str, ...], by: float):
     import numpy as np
 
-    def answer(values: dict[str, Any], trajectory: dict[str, Any] | None) -> tuple[dict, dict | None]:
+    def answer(_params: dict, values: dict[str, Any], trajectory: dict[str, Any] | None) -> tuple[dict, dict | None]:
         v = {k: (np.asarray(x, dtype=float) * by).tolist() if k in keys else x for k, x in values.items()}
         t = None if trajectory is None else {
             k: (np.asarray(x, dtype=float) * by).tolist() if k in tkeys else x for k, x in trajectory.items()}
@@ -297,30 +298,73 @@ def _scaled(keys: tuple[str, ...], tkeys: tuple[str, ...], by: float):
     return answer
 
 
+def _quantities(spec: Any) -> dict[str, tuple[tuple[str, ...], tuple[str, ...]]]:
+    """quantity → (its value keys, its series keys): ``final_x`` and the series ``x`` are one quantity."""
+    out: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {}
+    for k in spec.values:
+        q = k.removeprefix("final_")
+        out[q] = (out.get(q, ((), ()))[0] + (k,), out.get(q, ((), ()))[1])
+    for k in spec.trajectory:
+        if k != "t":
+            out[k] = (out.get(k, ((), ()))[0], out.get(k, ((), ()))[1] + (k,))
+    return out
+
+
 def unit_operators(spec: Any) -> list[Operator]:
-    """Every output in a unit with a common confusion reported in the other unit, all of them at once."""
+    """An answer in a unit with a common confusion reported in the other unit: each quantity on its own, and
+    all of that unit at once."""
     out = []
     for unit, confusions in UNIT_CONFUSIONS.items():
-        keys = tuple(k for k, s in spec.values.items() if s.unit == unit)
-        tkeys = tuple(k for k, s in spec.trajectory.items() if s.unit == unit and k != "t")
-        if not keys and not tkeys:
+        groups = [(q, v, t) for q, (v, t) in _quantities(spec).items()
+                  if all((spec.values.get(k) or spec.trajectory.get(k)).unit == unit for k in (*v, *t))]
+        if len(groups) > 1:
+            groups.append(("all", tuple(k for g in groups for k in g[1]), tuple(k for g in groups for k in g[2])))
+        for q, keys, tkeys in groups:
+            names = ", ".join(dict.fromkeys((*keys, *tkeys)))
+            for other, by, words in confusions:
+                text = f"your {names} are the right ones in {words}: the protocol asks them in {unit}"
+                out.append(Operator(f"unit:{q}:{unit}->{other}", spec.name, text, text,
+                                    answer=_scaled(keys, tkeys, by), family="unit"))
+    return out
+
+
+def _permuted(key: str, order: tuple[int, ...], scope: tuple[str, Any] | None):
+    def answer(params: dict, values: dict[str, Any], trajectory: dict[str, Any] | None) -> tuple[dict, dict | None] | None:
+        if scope is not None and params.get(scope[0]) != scope[1]:
+            return None
+        v = values[key]
+        return {**values, key: [v[i] for i in order]}, trajectory
+    return answer
+
+
+def order_operators(spec: Any) -> list[Operator]:
+    """A 3-vector answer of a model without time steps with its components in another order (axes mixed up);
+    where a parameter chooses among formulas (``ParamSpec.choices``: the shape), for each choice on its own."""
+    if spec.time_stepped:
+        return []
+    import itertools
+
+    scopes: list[tuple[str, Any] | None] = [(k, c) for k, ps in spec.params.items() for c in (ps.choices or ())]
+    out = []
+    for key, shape in spec.values.items():
+        if shape.dims != (3,):
             continue
-        names = ", ".join(k for k in (*keys, *tkeys))
-        for other, by, words in confusions:
-            text = f"your answers are the right ones in {words}: the protocol asks {names} in {unit}"
-            out.append(Operator(f"unit:{unit}->{other}", spec.name, text, text, answer=_scaled(keys, tkeys, by),
-                                family="unit"))
+        for scope in scopes or [None]:
+            for order in itertools.permutations(range(3)):
+                if order == (0, 1, 2):
+                    continue
+                written = ", ".join("xyz"[i] for i in order)
+                whose = f"your {scope[1]}'s {key}" if scope else f"your {key}"
+                text = f"{whose} has the right components in another order: ({written}) where the protocol asks (x, y, z)"
+                tag = f"{scope[1]}:" if scope else ""
+                out.append(Operator(f"order:{tag}{key}:{''.join(map(str, order))}", spec.name, text, text,
+                                    answer=_permuted(key, order, scope), family="order"))
     return out
 
 
 def operators(spec: Any, published: dict[str, list[Any]] | None = None) -> list[Operator]:
     """Every operator of a model: its code's sites, its constants, its outputs' units."""
-    return [*code_operators(spec), *constant_operators(spec, published or {}), *unit_operators(spec)]
+    return [*code_operators(spec), *constant_operators(spec, published or {}), *unit_operators(spec),
+            *order_operators(spec), *spec.more_operators]
 
 
-@dataclass
-class Mutant:
-    """What one operator's mutant answered to one request: values and trajectory, or why it gave none."""
-
-    values: dict[str, Any] = field(default_factory=dict)
-    trajectory: dict[str, Any] | None = None

@@ -40,6 +40,13 @@ class _SystemSimulator(Simulator):
         self.system.step(dt)
 
 
+def recorded_at(request: Request) -> dict[int, int]:
+    """step k → the sample it is recorded as: the state after step k is the sample k (the protocol), or the
+    sample k + 1 where a mistake operator records each sample before its step (pbm.mutation)."""
+    before = mutation.variant("run.sample") == "before_step"
+    return {(k - 1 if before else k): k for k in request.sample_steps()[1:]}
+
+
 @cache
 def _registered() -> dict:
     """Every module of the package imported once, so each @answers function is in ANSWERS."""
@@ -81,18 +88,20 @@ class ReferenceEngine(Implementation):
         (trajectory, wall seconds of stepping)."""
         sim = _SystemSimulator(system)
         sim.start()
-        dt, samples = request.dt, request.sample_steps()
+        dt, recorded = request.dt, recorded_at(request)
         ts, xs, vs = [0.0], [system.x.mean(axis=0).copy()], [system.v.mean(axis=0).copy()]
         timer = StepTimer()
         with timer:
             done = 0
-            for target in samples[1:]:
+            for target in sorted(recorded):
                 for k in range(done, target):
                     sim.actions(dt, k * dt)
                 done = target
-                ts.append(target * dt)
+                ts.append(recorded[target] * dt)
                 xs.append(system.x.mean(axis=0).copy())
                 vs.append(system.v.mean(axis=0).copy())
+            for k in range(done, request.steps):
+                sim.actions(dt, k * dt)
         sim.stop()
         return {"t": ts, "position": xs, "velocity": vs}, timer.wall_s
 
@@ -150,11 +159,14 @@ class ReferenceEngine(Implementation):
         e = 0 it stops at its first impact, and the flips that keep it there are resting contact."""
         p = request.params
         system = ParticleSystem([p["x0"]], [p["v0"]], p["g"], restitution=p["restitution"])
-        dt, samples = request.dt, set(request.sample_steps())
+        dt, recorded = request.dt, recorded_at(request)
         apexes, impacts = [], []
         top, prev_vy = system.x[0, 1], system.v[0, 1]
         ts, xs, vs = [0.0], [system.x[0].copy()], [system.v[0].copy()]
         late = mutation.shift("bounce.impact_time")  # the impact of step k is at k·dt
+        at_turn = mutation.variant("bounce.apex") == "turn"  # the apex: the highest y since the impact
+        if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
+            ts.append(dt), xs.append(system.x[0].copy()), vs.append(system.v[0].copy())
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
@@ -165,11 +177,11 @@ class ReferenceEngine(Implementation):
                 if system.bounces[0] != before and not lying:  # an impact in this step
                     impacts.append((k + late) * dt)
                 if prev_vy > 0 >= vy and impacts:  # rising → falling after an impact: an apex
-                    apexes.append(top)
+                    apexes.append(y if at_turn else top)
                 top = y if system.bounces[0] != before else max(top, y)
                 prev_vy = vy
-                if k in samples:
-                    ts.append(k * dt)
+                if k in recorded:
+                    ts.append(recorded[k] * dt)
                     xs.append(system.x[0].copy())
                     vs.append(system.v[0].copy())
         values = {"apex_heights": apexes[: p["n_apex"]], "impact_times": impacts[: p["n_apex"]],
@@ -183,12 +195,12 @@ class ReferenceEngine(Implementation):
         craft = Hovercraft(mass=p["mass"], inertia=p["inertia"], x=p["x0"], v=p["v0"],
                            angle=p["angle0"], omega=p["omega0"], drag=p["kd"],
                            thrusters=thrusters_from(p["thrusters"]), applied_torque=p["applied_torque"])
-        dt, samples = request.dt, set(request.sample_steps())
+        dt = request.dt
         traj = {"t": [0.0], "position": [vec3(craft.x)], "velocity": [vec3(craft.v)],
                 "angle": [float(craft.angle)], "angular_velocity": [float(craft.omega)]}
         timer = StepTimer()
         with timer:
-            rows = fly(craft, schedule_at_step(p["schedule"], dt), dt, request.steps, samples)
+            rows = fly(craft, schedule_at_step(p["schedule"], dt), dt, request.steps, recorded_at(request))
         for k, x, y, vx, vy, angle, omega in rows:
             traj["t"].append(k * dt)
             traj["position"].append([x, y, 0.0])
@@ -202,14 +214,17 @@ class ReferenceEngine(Implementation):
     def run_rigid_body_3d(self, request: Request) -> Result:
         p = request.params
         body = RigidBody3D(p["inertia_diagonal"], p["omega0"])
-        dt, samples = request.dt, set(request.sample_steps())
+        dt, recorded = request.dt, recorded_at(request)
         traj = {"t": [0.0], "omega_body": [body.w.copy()], "quaternion": [quaternion_from_matrix(body.R)]}
+        if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
+            traj["t"].append(dt), traj["omega_body"].append(body.w.copy())
+            traj["quaternion"].append(quaternion_from_matrix(body.R))
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
                 body.step(dt)
-                if k in samples:
-                    traj["t"].append(k * dt)
+                if k in recorded:
+                    traj["t"].append(recorded[k] * dt)
                     traj["omega_body"].append(body.w.copy())
                     traj["quaternion"].append(quaternion_from_matrix(body.R))
         values = {"final_angular_velocity": body.w.tolist(),

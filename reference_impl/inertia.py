@@ -154,15 +154,13 @@ OTHER_FORMULAS = {
                  "half": lambda m, d: np.full(3, m * d["radius"] ** 2 / 2)},
     "sphere": {"shell": lambda m, d: spherical_shell(m, d["radius"])},
     "shell": {"solid": lambda m, d: solid_sphere(m, d["radius"])},
-    "box": {"third": lambda m, d: box(m, *d["size"]) * 4,
-            "swapped_xz": lambda m, d: box(m, *d["size"])[::-1].copy()},
+    "box": {"third": lambda m, d: box(m, *d["size"]) * 4},
     "rod": {"end": lambda m, d: np.array([m * d["length"] ** 2 / 3] * 2 + [0.0])},
     "capsule": {"no_caps": lambda m, d: solid_cylinder(m, d["radius"], d["length"]),
                 "no_offset": lambda m, d: _capsule_no_offset(m, d["radius"], d["length"])},
     "disc": {"ring": lambda m, d: ring(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(disc(m, d["radius"]))},
     "ring": {"disc": lambda m, d: disc(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(ring(m, d["radius"]))},
-    "rectangle": {"in_plane_zero": lambda m, d: _in_plane_zero(rectangle(m, *d["size"])),
-                  "sides_swapped": lambda m, d: rectangle(m, *d["size"])[[1, 0, 2]]},
+    "rectangle": {"in_plane_zero": lambda m, d: _in_plane_zero(rectangle(m, *d["size"]))},
 }
 
 

@@ -44,7 +44,7 @@ def simulate(mirror_distance_m: float, v_m_s: float, ticks: int = 10, c_m_s: flo
     path = 0.0
     speed_err = 0.0
     miss = 0.0
-    for _leg in range(2 * ticks):
+    for _leg in range(2 * (ticks + mutation.shift("clock.ticks"))):
         target_y = L if direction > 0 else 0.0
         leg_t = abs(target_y - y) / uy  # time for the ray to reach the other mirror's plane
         dx, dy = ux * leg_t, direction * uy * leg_t

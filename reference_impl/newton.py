@@ -14,7 +14,9 @@ from pbm import mutation
 
 def net_force(forces_n: ArrayLike) -> NDArray[np.float64]:
     """f_net = Σ fᵢ, N.  ``forces_n`` is (n, 3)."""
-    return np.asarray(forces_n, dtype=float).reshape(-1, 3).sum(axis=0)
+    f = np.asarray(forces_n, dtype=float).reshape(-1, 3)
+    short = mutation.shift("newton.forces")  # (a sum one force short: mistake operators, pbm.mutation)
+    return (f[: len(f) + short] if short < 0 else f).sum(axis=0)
 
 
 def acceleration(forces_n: ArrayLike, mass_kg: float) -> NDArray[np.float64]:

@@ -11,6 +11,7 @@ The thrusters (name, rᵢ, fᵢ) are the scene's: the scenario file lists them (
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -101,10 +102,10 @@ State = tuple[int, float, float, float, float, float, float]
 
 
 def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, steps: int,
-        samples: set[int] = frozenset()) -> list[State]:
+        recorded: dict[int, int] | None = None) -> list[State]:
     """``steps`` steps of ``CHovercraft::simulate`` (module docstring) in floats, leaving ``craft`` in the
-    final state; ``on_at_step(k)`` gives the thrusters on at step k = 0 … steps − 1.  Returns the states after
-    the steps in ``samples``.
+    final state; ``on_at_step(k)`` gives the thrusters on at step k = 0 … steps − 1.  Returns the state after
+    each step k of ``recorded`` (step → the sample it is recorded as), labelled with its sample.
 
     The arithmetic is the slides' in their order (F = Σ R(Ω)f − k_d·v, τ = τ₀ + Σ (r × f)_z − k_d·ω, then
     v, x, ω, Ω); the mistake operators' sites (:mod:`pbm.mutation`) change one thing of it when grading asks.
@@ -118,6 +119,7 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
     swapped = mutation.variant("hover.torque") == "swapped"
     world_torque = mutation.variant("hover.torque_frame") == "world"
     update = mutation.variant("hover.update")  # None, "explicit", "explicit_x", "explicit_angle"
+    law = mutation.variant("hover.drag_law")  # None, "quadratic_v", "quadratic": −k_d·|v|·v for −k_d·v
     if mutation.variant("hover.inertia") == "mass":
         inertia = m
     old_x, old_angle = update in ("explicit", "explicit_x"), update in ("explicit", "explicit_angle")
@@ -128,6 +130,9 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
     vx, vy = float(craft.v[0]), float(craft.v[1])
     angle, omega = float(craft.angle), float(craft.omega)
     rows: list[State] = []
+    recorded = recorded or {}
+    if 0 in recorded:
+        rows.append((recorded[0], x, y, vx, vy, angle, omega))
     for k in range(steps):
         on = on_at_step(k)
         if frame == "local":
@@ -144,9 +149,14 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
                 fx += wx
                 fy += wy
                 torque += (r[0] * wy - r[1] * wx) if world_torque else tq
-        fx = fx - kd_v * vx
-        fy = fy - kd_v * vy
-        torque += -kd_w * omega
+        if law is None:
+            fx = fx - kd_v * vx
+            fy = fy - kd_v * vy
+            torque += -kd_w * omega
+        else:
+            speed = math.hypot(vx, vy)
+            fx, fy = fx - kd_v * speed * vx, fy - kd_v * speed * vy
+            torque += -kd_w * (abs(omega) if law == "quadratic" else 1.0) * omega
         ovx, ovy, oomega = vx, vy, omega
         vx = vx + (dt / m) * fx
         vy = vy + (dt / m) * fy
@@ -154,8 +164,8 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
         y = y + dt * (ovy if old_x else vy)
         omega = omega + (dt / inertia) * torque
         angle = angle + dt * (oomega if old_angle else omega)
-        if k + 1 in samples:
-            rows.append((k + 1, x, y, vx, vy, angle, omega))
+        if k + 1 in recorded:
+            rows.append((recorded[k + 1], x, y, vx, vy, angle, omega))
     craft.x, craft.v, craft.angle, craft.omega = np.array([x, y]), np.array([vx, vy]), angle, omega
     return rows
 

@@ -38,6 +38,8 @@ class StopWatch:
         self._pauses = mutation.variant("watch.pause")  # None, "ignored", "not_moved"
         self._stop_paused = mutation.variant("watch.stop")  # None, "no_resume"
         self._restart = mutation.variant("watch.start") == "restart"
+        self._to_now = mutation.variant("watch.elapsed") == "now"
+        self._paused_dt = mutation.variant("watch.paused_dt") == "counted"
 
     # -- state ------------------------------------------------------------------------------
     def is_running(self) -> bool:
@@ -79,13 +81,13 @@ class StopWatch:
     # -- readings (µs) ----------------------------------------------------------------------
     def get_elapsed_time(self) -> float:
         if not self._started:
-            end = self._end
+            end = self._clock() if self._to_now else self._end
         else:
             end = self._pause_at if self._paused else self._clock()
         return (end - self._start) * 1e6
 
     def check_and_compute_dt(self) -> float:
-        if not self._started or self._paused:
+        if not self._started or (self._paused and not self._paused_dt):
             return 0.0
         now = self._clock()
         dt, self._last_check = now - self._last_check, now
