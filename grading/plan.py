@@ -233,19 +233,34 @@ def _mutants(cases: list[PlannedCase], engines: dict[str, Implementation]) -> di
     return causes
 
 
+def _fingerprint(cases: list[PlannedCase], key: str) -> tuple:
+    """The mutant's final values on every case, to 6 digits: two mutants are compared in full only where
+    these agree (answers equal to round-off nearly always agree to 6 digits; where rounding splits them,
+    both stay classes of their own, each named where it matches)."""
+    out = []
+    for c in cases:
+        for v in c.answer_of(key)["values"].values():
+            try:
+                out.extend(float(f"{x:.6g}") for x in np.ravel(np.asarray(v, dtype=float)))
+            except (TypeError, ValueError):
+                out.append(str(v))
+    return tuple(out)
+
+
 def _classes(cases: list[PlannedCase], ops: dict[str, mutation.Operator]) -> list[Cause]:
     """The mutants that show on some case, grouped by identical answers (to round-off) on every case."""
     keys = list(dict.fromkeys(k for c in cases for k in c.mutants))
-    groups: list[list[str]] = []
+    groups: dict[tuple, list[list[str]]] = {}
     for key in keys:
-        for group in groups:
+        near = groups.setdefault(_fingerprint(cases, key), [])
+        for group in near:
             if all(compare.same(c, c.answer_of(key), c.answer_of(group[0])) for c in cases):
                 group.append(key)
                 break
         else:
-            groups.append([key])
+            near.append([key])
     out = []
-    for group in groups:
+    for group in (g for near in groups.values() for g in near):
         names = list(dict.fromkeys(k.rpartition("@")[0] for k in group))
         out.append(Cause(cases[0].model, tuple(group), tuple(ops[n].sentence for n in names),
                          tuple(ops[n].hidden for n in names)))

@@ -63,6 +63,8 @@ class CenterOfMass(ModelSpec):
         mutation.choice("com.divide", "the divisor", "c = Σ mᵢcᵢ / Σ mᵢ",
                         ("count", "with Σ mᵢcᵢ divided by the number of masses instead of their total"),
                         ("none", "with Σ mᵢcᵢ not divided by Σ mᵢ (a total, not the centre)")),
+        mutation.choice("com.sum", "the sum Σ mᵢcᵢ", "c = Σ mᵢcᵢ / Σ mᵢ over every mass",
+                        ("last", "with only the last mass's mᵢcᵢ (the sum overwritten instead of added to)")),
     )
     example = DocExample("center_of_mass", None, None)
     doc = """\

@@ -84,7 +84,8 @@ SITES = (
     mutation.choice("inertia.cylinder", "the cylinder's moments", "I_xx = I_yy = ¼·m·r² + 1/12·m·l², I_zz = ½·m·r²",
                     ("third", "with 1/3·m·l² (a rod about its end) in place of 1/12·m·l²"),
                     ("no_radius", "without the ¼·m·r² of I_xx = I_yy"),
-                    ("half", "with ½·m·r² (I_zz, about the symmetry axis) about every axis")),
+                    ("half", "with ½·m·r² (I_zz, about the symmetry axis) about every axis"),
+                    ("r_l_swapped", "with r and l exchanged in I_xx = I_yy (¼·m·l² + 1/12·m·r²)")),
     mutation.choice("inertia.sphere", "the solid sphere's moment", "I = 2/5·m·r²",
                     ("shell", "with the spherical shell's 2/3·m·r²")),
     mutation.choice("inertia.shell", "the spherical shell's moment", "I = 2/3·m·r²",
@@ -93,7 +94,8 @@ SITES = (
                     " I_zz = m(a² + b²)/12 for edges a, b, c along x, y, z",
                     ("third", "with m(b² + c²)/3 (about an edge) in place of /12")),
     mutation.choice("inertia.rod", "the rod's moment", "I = 1/12·m·l² about its centre",
-                    ("end", "with 1/3·m·l², the moment about its end")),
+                    ("end", "with 1/3·m·l², the moment about its end"),
+                    ("all_axes", "with 1/12·m·l² about its own axis too (a thin rod has 0 there)")),
     mutation.choice("inertia.capsule", "the capsule's moments", "I_xx = m_c(r²/4 + l²/12) + m_s(2/5·r² + l²/4 +"
                     " 3l·r/8), I_zz = m_c·r²/2 + 2/5·m_s·r² (cylinder and caps, the caps moved by the parallel-axis"
                     " theorem)", ("no_caps", "without the caps (the cylinder's moments with the whole mass)"),
@@ -110,6 +112,25 @@ SITES = (
                     " I_zz = m(a² + b²)/12 for sides a along x, b along y",
                     ("in_plane_zero", "with the moments about the axes in its plane 0 (I_xx = ∫y² dm, I_yy = ∫x² dm)")),
 )
+
+
+def _unsquared(param: str, shape: str):
+    """The ``shape``'s length ``param`` in place of its square root: where its formula has r², the program
+    wrote r (the other shapes' formulas are a program's other lines: left right)."""
+    def change(p: dict) -> dict | None:
+        if p["shape"] != shape or param not in p:
+            return None
+        x = p[param]
+        return {**p, param: [math.sqrt(c) for c in x] if isinstance(x, list) else math.sqrt(x)}
+    return change
+
+
+MORE = tuple(mutation.Operator(
+    f"unsquared:{shape}:{param}", "inertia", f"your {shape}'s moments match the slides' formula with {written} where"
+    f" it has {written}² (the square left out)", f"your {shape}'s moments match the slides' formula with {written}"
+    f" where it has {written}² (the square left out)", params=_unsquared(param, shape), family="derived")
+    for shape, dims in DIMENSIONS.items() for param in dims
+    for written in ({"radius": "r", "length": "l", "size": "each edge"}[param],))
 
 
 class Inertia(ModelSpec):
@@ -138,6 +159,7 @@ class Inertia(ModelSpec):
     engine_note = None  # engines compute a shape's inertia: they run this model
     # -- mistake operators (pbm.mutation) --
     sites = SITES
+    more_operators = MORE
     example = DocExample("inertia_cylinder", None, None)
     doc = """\
 ### `inertia` — moments of inertia (§1.5)

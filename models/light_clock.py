@@ -84,6 +84,8 @@ class LightClock(ModelSpec):
     )
     # -- mistake operators (pbm.mutation) --
     sites = (
+        mutation.choice("time.c", "the speed of light", "c = 299 792 458 m/s (exact: it defines the metre)",
+                        ("rounded", "with c = 3·10⁸ m/s, rounded")),
         mutation.choice("clock.vertical", "the photon's vertical speed", "in the Earth frame the photon moves at"
                         " (v, ±u) with u = √(c² − v²), so that its speed is c",
                         ("c", "with the photon going up and down at c in the Earth frame too (then it is faster"

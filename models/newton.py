@@ -110,14 +110,24 @@ class Newton(ModelSpec):
     engine_note = "not a physics-engine model: f_net, a, G, τ and H are sums and cross products"
     # -- mistake operators (pbm.mutation) --
     sites = (
-        mutation.Site("newton.forces", "index", "the sum of the forces", "f_net = Σ fᵢ over every force",
-                      (mutation.Alternative("early", "with the sum of the forces one force short (the last one left"
-                                                     " out)", -1),)),
+        mutation.choice("newton.forces", "the sum of the forces", "f_net = Σ fᵢ over every force",
+                        ("early", "with the sum of the forces one force short (the last one left out)"),
+                        ("last", "with only the last force (the sum overwritten instead of added to)")),
+        mutation.choice("newton.torque_sum", "the sum of the torques", "τ = Σ rᵢ × fᵢ over every force",
+                        ("last", "with only the last force's torque (the sum overwritten instead of added to)")),
+        mutation.choice("newton.momentum_sum", "the sum of the angular momenta", "H = Σ rᵢ × mᵢ·vᵢ over every"
+                        " particle", ("last", "with only the last particle's (the sum overwritten instead of added"
+                                              " to)")),
         mutation.choice("newton.acceleration", "the acceleration", "a = f_net / m",
                         ("times", "with f_net·m in place of f_net / m")),
         mutation.choice("newton.linear", "the linear momentum", "G = m·v", ("dropped", "without the mass (G = v)")),
         mutation.order("newton.torque", "the cross product r × f", "τ = Σ rᵢ × fᵢ (r is where the force acts)"),
         mutation.order("newton.momentum", "the cross product r × m·v", "H = Σ rᵢ × mᵢ·vᵢ"),
+        mutation.choice("newton.torque_origin", "the moment arms of τ", "τ = Σ rᵢ × fᵢ with rᵢ the application points"
+                        " as given (from the centre of mass)", ("centroid", "with each rᵢ measured from the centre of"
+                                                                            " the application points")),
+        mutation.choice("newton.momentum_origin", "the positions of H", "H = Σ rᵢ × mᵢ·vᵢ about the origin",
+                        ("centre_of_mass", "with each rᵢ measured from the particles' centre of mass")),
         mutation.choice("newton.momentum_mass", "the masses of H", "H = Σ rᵢ × mᵢ·vᵢ",
                         ("dropped", "without the particles' masses (H = Σ rᵢ × vᵢ)")),
     )

@@ -115,7 +115,10 @@ class ParticleSystem(ModelSpec):
     # -- mistake operators (pbm.mutation) --
     sites = (*EULER_SITES, *KINEMATIC_SITES,
              mutation.choice("system.mean", "the cloud's mean", "the mean position (1/n)·Σ xᵢ and velocity (1/n)·Σ vᵢ",
-                             ("sum", "with the particles' positions and velocities summed instead of averaged")))
+                             ("sum", "with the particles' positions and velocities summed instead of averaged")),
+             mutation.choice("system.velocities", "the particles' velocities", "particle i starts with its own"
+                             " initial_velocities[i]", ("first", "with every particle given the first particle's"
+                                                                 " initial velocity")))
     constants = {**GRAVITY, "x0": START["x0"]}
     constants_written = (*GRAVITY_WRITTEN, START_WRITTEN[0])
     example = DocExample("particle_explosion", 1e-3, 2e-3, {"n": 2})

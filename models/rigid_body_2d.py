@@ -457,7 +457,11 @@ SITES = (
                     " Ω ← Ω + dt·ω, each position with the new velocity",
                     ("explicit", "with x and Ω moved by the velocities from before the step (explicit Euler)"),
                     ("explicit_x", "with x moved by the velocity from before the step"),
-                    ("explicit_angle", "with Ω moved by the angular velocity from before the step")),
+                    ("explicit_angle", "with Ω moved by the angular velocity from before the step"),
+                    ("trapezoid", "with x and Ω moved by the mean of the velocities before and after the step"),
+                    ("trapezoid_x", "with x moved by the mean of the velocities before and after the step"),
+                    ("trapezoid_angle", "with Ω moved by the mean of the angular velocities before and after the"
+                                        " step")),
     mutation.choice("hover.inertia", "the moment of inertia", "ω ← ω + (dt/I)·τ",
                     ("mass", "with the mass m in place of the moment of inertia I")),
     *RUN_SITES,
@@ -566,6 +570,7 @@ class RigidBody2D(ModelSpec):
     sites = SITES
     more_operators = MORE
     constants = CONSTANTS
+    exchangeable = (("mass", "inertia"),)
     constants_written = WRITTEN
     informational = SAMPLE_TIMES
     hard_cases = {"stiff_drag": stiff_drag}

@@ -334,7 +334,8 @@ SITES = (
     mutation.term("euler.gyro_term", "the gyroscopic term ω × I·ω", "I·α = τ − ω × I·ω",
                   ops=("dropped", "doubled", "halved")),
     mutation.choice("euler.inverse", "I⁻¹", "α = I⁻¹·(τ − ω × I·ω): each component divided by its moment Iᵢ",
-                    ("dropped", "without dividing by the moments (α = τ − ω × I·ω)")),
+                    ("dropped", "without dividing by the moments (α = τ − ω × I·ω)"),
+                    ("times", "with the torque multiplied by the moments instead of divided (α = I·(τ − ω × I·ω))")),
     mutation.choice("euler.update", "the update of ω", "ω ← ω + dt·α with α from the ω before the step, all three"
                     " components together", ("in_place", "with ω₁, ω₂, ω₃ updated one after another in place, each"
                                              " from the components already updated")),

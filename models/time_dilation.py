@@ -125,16 +125,20 @@ class TimeDilation(ModelSpec):
     engine_note = "not a physics-engine model: time dilation is a formula, Δt/√(1 − v²/c²)"
     # -- mistake operators (pbm.mutation) --
     sites = (
+        mutation.choice("time.c", "the speed of light", "c = 299 792 458 m/s (exact: it defines the metre)",
+                        ("rounded", "with c = 3·10⁸ m/s, rounded")),
         mutation.choice("dilation.form", "the Lorentz factor", "Δt_e = Δt / √(1 − v²/c²), evaluated as"
                         " Δt / s with s = √((c − v)(c + v))/c",
                         ("naive", "with √(1 − v²/c²) evaluated as written: at v ≪ c 1 − v²/c² rounds to 1 (and near c"
                                   " it cancels), so Δt_e − Δt is lost"),
                         ("not_squared", "with v/c where the slides have v²/c² (Δt/√(1 − v/c))"),
                         ("inverted", "with Δt multiplied by √(1 − v²/c²) instead of divided: the moving clock's"
-                                     " interval seen from the Earth is longer")),
+                                     " interval seen from the Earth is longer"),
+                        ("taylor", "with the first-order approximation γ ≈ 1 + β²/2 (good only for v ≪ c)")),
         mutation.choice("dilation.excess", "Δt_e − Δt", "Δt_e − Δt = Δt·β² / (s(1 + s)), without subtracting",
                         ("subtracted", "with Δt_e − Δt computed by subtracting the two nearly equal numbers (at low"
-                                       " speed nothing is left of it)")),
+                                       " speed nothing is left of it)"),
+                        ("taylor", "with the first-order approximation Δt_e − Δt ≈ Δt·β²/2 (good only for v ≪ c)")),
     )
     hard_cases = {"dilation": dilation_hard_case}
     example = DocExample("time_dilation", None, None, {"v": 1.0})

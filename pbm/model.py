@@ -227,6 +227,8 @@ class ModelSpec:
     #: the course's own values of those constants (g = −10 m/s² in its C++ code); the visible scenarios'
     #: values are candidates too, without being listed here
     constants_written: ClassVar[tuple[Written, ...]] = ()
+    #: pairs of parameters a program might exchange (the mass and the moment of inertia)
+    exchangeable: ClassVar[tuple[tuple[str, str], ...]] = ()
     #: mistakes no site expresses: a derived input computed otherwise, an answer in another convention
     more_operators: ClassVar[tuple[Operator, ...]] = ()
     #: outputs no check grades, each with the reason (rule 11)
@@ -340,7 +342,7 @@ def problems(spec: ModelSpec) -> list[str]:
     sites = [s.name for s in spec.sites]
     if len(set(sites)) != len(sites):
         out.append(f"model {name} declares a site twice")
-    for k in (*spec.constants, *(w.param for w in spec.constants_written)):
+    for k in (*spec.constants, *(w.param for w in spec.constants_written), *(k for pair in spec.exchangeable for k in pair)):
         if k not in spec.params:
             out.append(f"model {name}: constant {k!r} is not a parameter")
     for k in spec.informational:

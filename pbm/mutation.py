@@ -225,6 +225,14 @@ def _same(a: Any, b: Any) -> bool:
         return False
 
 
+def _exchanged(a: str, b: str) -> Callable[[dict[str, Any]], dict[str, Any] | None]:
+    def change(params: dict[str, Any]) -> dict[str, Any] | None:
+        if _same(params[a], params[b]):
+            return None
+        return {**params, a: params[b], b: params[a]}
+    return change
+
+
 def _float32(param: str) -> Callable[[dict[str, Any]], dict[str, Any] | None]:
     import numpy as np
 
@@ -271,10 +279,15 @@ def constant_operators(spec: Any, published: dict[str, list[Any]]) -> list[Opera
                     f" {symbol}: read {param} from the request")
             hidden = (f"you used {w.text}{whose}; this case's {symbol} is different: read {param} from the request")
             out.append(Operator(key, spec.name, text, hidden, params=_replace(param, w.value), family="constant"))
-        if param not in spec.course_floats:
+        if param not in spec.course_floats and param not in ("x0", "v0"):
             text = (f"your answers match the lecture's computation with {symbol} rounded to single precision (a"
                     f" float {param}): a constant stored in single precision keeps 7 digits: use double")
             out.append(Operator(f"float32:{param}", spec.name, text, text, params=_float32(param), family="precision"))
+    for a, b in spec.exchangeable:
+        sa, sb = spec.constants.get(a, (a, ""))[0], spec.constants.get(b, (b, ""))[0]
+        text = (f"your answers match the lecture's computation with {sa} and {sb} exchanged (the request's {a} used"
+                f" as {b} and its {b} as {a})")
+        out.append(Operator(f"exchanged:{a}:{b}", spec.name, text, text, params=_exchanged(a, b), family="constant"))
     return out
 
 
@@ -328,18 +341,20 @@ def unit_operators(spec: Any) -> list[Operator]:
     return out
 
 
-def _permuted(key: str, order: tuple[int, ...], scope: tuple[str, Any] | None):
+def _permuted(key: str, order: tuple[int | None, ...], scope: tuple[str, Any] | None):
+    """The answer's ``key`` with its components taken in ``order`` (None: that component left at 0)."""
     def answer(params: dict, values: dict[str, Any], trajectory: dict[str, Any] | None) -> tuple[dict, dict | None] | None:
         if scope is not None and params.get(scope[0]) != scope[1]:
             return None
         v = values[key]
-        return {**values, key: [v[i] for i in order]}, trajectory
+        return {**values, key: [0.0 if i is None else v[i] for i in order]}, trajectory
     return answer
 
 
 def order_operators(spec: Any) -> list[Operator]:
-    """A 3-vector answer of a model without time steps with its components in another order (axes mixed up);
-    where a parameter chooses among formulas (``ParamSpec.choices``: the shape), for each choice on its own."""
+    """A 3-vector answer of a model without time steps with its components in another order (axes mixed up),
+    or with one of them left at 0 (a planar program); where a parameter chooses among formulas
+    (``ParamSpec.choices``: the shape), for each choice on its own."""
     if spec.time_stepped:
         return []
     import itertools
@@ -359,6 +374,13 @@ def order_operators(spec: Any) -> list[Operator]:
                 tag = f"{scope[1]}:" if scope else ""
                 out.append(Operator(f"order:{tag}{key}:{''.join(map(str, order))}", spec.name, text, text,
                                     answer=_permuted(key, order, scope), family="order"))
+            for i in range(3):
+                whose = f"your {scope[1]}'s {key}" if scope else f"your {key}"
+                text = f"{whose} is right but for its {'xyz'[i]} component, left at 0"
+                tag = f"{scope[1]}:" if scope else ""
+                kept = tuple(None if j == i else j for j in range(3))
+                out.append(Operator(f"dropped:{tag}{key}:{'xyz'[i]}", spec.name, text, text,
+                                    answer=_permuted(key, kept, scope), family="order"))
     return out
 
 

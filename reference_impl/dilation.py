@@ -22,6 +22,11 @@ from pbm import mutation
 C_M_S = 299_792_458.0  # speed of light, m/s (exact by definition of the metre)
 
 
+def speed_of_light() -> float:
+    """c in m/s: 299 792 458 exactly, or its rounded 3·10⁸ where a mistake operator asks (pbm.mutation)."""
+    return 3.0e8 if mutation.variant("time.c") == "rounded" else C_M_S
+
+
 def _beta(v_m_s: float, c_m_s: float = C_M_S) -> float:
     if not (math.isfinite(v_m_s) and v_m_s >= 0):
         raise ValueError(f"speed v must be a finite number >= 0 m/s, got {v_m_s!r}")
@@ -52,6 +57,7 @@ OTHER_FORMS = {
     "naive": lambda dt, v, c: dt / math.sqrt(1.0 - v**2 / c**2),
     "not_squared": lambda dt, v, c: dt / math.sqrt(1 - v / c),
     "inverted": lambda dt, v, c: dt * math.sqrt(1 - (v / c) ** 2),
+    "taylor": lambda dt, v, c: dt * (1 + 0.5 * (v / c) ** 2),
 }
 
 
@@ -69,6 +75,8 @@ def dilation_excess(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
     Δt_e another way, or subtracts the two, gets Δt_e − Δt by subtraction: the mistake operators' sites.)"""
     if mutation.variant("dilation.form") is not None or mutation.variant("dilation.excess") == "subtracted":
         return dilated_interval(dt_s, v_m_s, c_m_s) - dt_s
+    if mutation.variant("dilation.excess") == "taylor":
+        return 0.5 * dt_s * _beta(v_m_s, c_m_s) ** 2
     b = _beta(v_m_s, c_m_s)
     s = sqrt_one_minus_beta2(v_m_s, c_m_s)
     return dt_s * (b * b) / (s * (1.0 + s))

@@ -20,7 +20,7 @@ from pbm.protocol import Implementation, Request, Result, StepTimer
 from . import ANSWERS, dilation, inertia, kinematics, light_clock, mass, newton, stopwatch
 from .particles import ParticleSystem
 from .rigid2d import Hovercraft, fly, schedule_at_step, thrusters_from
-from .rigid3d import RigidBody3D, quaternion_from_matrix
+from .rigid3d import RigidBody3D, quaternion_from_matrix, quaternions_from_matrices
 from .simulator import Simulator
 
 
@@ -141,6 +141,8 @@ class ReferenceEngine(Implementation):
     def run_particle_system(self, request: Request) -> Result:
         p = request.params
         v0 = np.asarray(p["initial_velocities"], dtype=float)
+        if mutation.variant("system.velocities") == "first":  # (mistake operators: pbm.mutation)
+            v0 = np.tile(v0[0], (len(v0), 1))
         if self.variant != "semi_implicit":  # the slides' explosion is kinematic (§1.2)
             _traj, x, v, wall = self._kinematic(request, np.tile(p["x0"], (len(v0), 1)), v0)
             values = {"final_position": self._mean(x), "final_velocity": self._mean(v), "final_positions": x.tolist()}
@@ -215,10 +217,10 @@ class ReferenceEngine(Implementation):
         p = request.params
         body = RigidBody3D(p["inertia_diagonal"], p["omega0"])
         dt, recorded = request.dt, recorded_at(request)
-        traj = {"t": [0.0], "omega_body": [body.w.copy()], "quaternion": [quaternion_from_matrix(body.R)]}
+        traj = {"t": [0.0], "omega_body": [body.w.copy()]}
+        rotations = [body.R]  # turned into quaternions at the end, all at once
         if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
-            traj["t"].append(dt), traj["omega_body"].append(body.w.copy())
-            traj["quaternion"].append(quaternion_from_matrix(body.R))
+            traj["t"].append(dt), traj["omega_body"].append(body.w.copy()), rotations.append(body.R)
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
@@ -226,7 +228,8 @@ class ReferenceEngine(Implementation):
                 if k in recorded:
                     traj["t"].append(recorded[k] * dt)
                     traj["omega_body"].append(body.w.copy())
-                    traj["quaternion"].append(quaternion_from_matrix(body.R))
+                    rotations.append(body.R)
+        traj["quaternion"] = list(quaternions_from_matrices(np.array(rotations)))
         values = {"final_angular_velocity": body.w.tolist(),
                   "final_quaternion": quaternion_from_matrix(body.R).tolist()}
         return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
@@ -258,13 +261,14 @@ class ReferenceEngine(Implementation):
 
     def run_time_dilation(self, request: Request) -> Result:
         p = request.params
-        values = {"dilated_interval": dilation.dilated_interval(p["interval"], p["v"]),
-                  "dilation_excess": dilation.dilation_excess(p["interval"], p["v"])}
+        c = dilation.speed_of_light()
+        values = {"dilated_interval": dilation.dilated_interval(p["interval"], p["v"], c),
+                  "dilation_excess": dilation.dilation_excess(p["interval"], p["v"], c)}
         return self.result(request, values)
 
     def run_light_clock(self, request: Request) -> Result:
         p = request.params
-        trace = light_clock.simulate(p["mirror_distance"], p["v"], ticks=p["ticks"])
+        trace = light_clock.simulate(p["mirror_distance"], p["v"], ticks=p["ticks"], c_m_s=dilation.speed_of_light())
         values = {"dilated_interval": trace.tick_period_earth_s, "proper_interval": trace.tick_period_ship_s,
                   "photon_speed_error": trace.max_photon_speed_error, "mirror_miss": trace.max_mirror_miss_m}
         return self.result(request, values)

@@ -151,11 +151,14 @@ OTHER_FORMULAS = {
     "cylinder": {"third": lambda m, d: np.array([m * d["radius"] ** 2 / 4 + m * d["length"] ** 2 / 3] * 2
                                                 + [m * d["radius"] ** 2 / 2]),
                  "no_radius": lambda m, d: np.array([m * d["length"] ** 2 / 12] * 2 + [m * d["radius"] ** 2 / 2]),
-                 "half": lambda m, d: np.full(3, m * d["radius"] ** 2 / 2)},
+                 "half": lambda m, d: np.full(3, m * d["radius"] ** 2 / 2),
+                 "r_l_swapped": lambda m, d: np.array([m * d["length"] ** 2 / 4 + m * d["radius"] ** 2 / 12] * 2
+                                                      + [m * d["radius"] ** 2 / 2])},
     "sphere": {"shell": lambda m, d: spherical_shell(m, d["radius"])},
     "shell": {"solid": lambda m, d: solid_sphere(m, d["radius"])},
     "box": {"third": lambda m, d: box(m, *d["size"]) * 4},
-    "rod": {"end": lambda m, d: np.array([m * d["length"] ** 2 / 3] * 2 + [0.0])},
+    "rod": {"end": lambda m, d: np.array([m * d["length"] ** 2 / 3] * 2 + [0.0]),
+            "all_axes": lambda m, d: np.full(3, m * d["length"] ** 2 / 12)},
     "capsule": {"no_caps": lambda m, d: solid_cylinder(m, d["radius"], d["length"]),
                 "no_offset": lambda m, d: _capsule_no_offset(m, d["radius"], d["length"])},
     "disc": {"ring": lambda m, d: ring(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(disc(m, d["radius"]))},

@@ -25,6 +25,8 @@ def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.f
         raise ValueError("every mass must be positive (kg)")
     w = np.ones_like(m) if mutation.variant("com.weights") == "count" else m  # (mistake operators: pbm.mutation)
     below = {None: w.sum(), "count": float(len(m)), "none": 1.0}[mutation.variant("com.divide")]
+    if mutation.variant("com.sum") == "last":
+        return w[-1] * x[-1] / below
     return (w[:, None] * x).sum(axis=0) / below
 
 

@@ -15,8 +15,10 @@ from pbm import mutation
 def net_force(forces_n: ArrayLike) -> NDArray[np.float64]:
     """f_net = Σ fᵢ, N.  ``forces_n`` is (n, 3)."""
     f = np.asarray(forces_n, dtype=float).reshape(-1, 3)
-    short = mutation.shift("newton.forces")  # (a sum one force short: mistake operators, pbm.mutation)
-    return (f[: len(f) + short] if short < 0 else f).sum(axis=0)
+    how = mutation.variant("newton.forces")  # (the sum one force short, or only the last: pbm.mutation)
+    if how == "last":
+        return f[-1].copy()
+    return (f[:-1] if how == "early" else f).sum(axis=0)
 
 
 def acceleration(forces_n: ArrayLike, mass_kg: float) -> NDArray[np.float64]:
@@ -39,9 +41,10 @@ def torque(r_m: ArrayLike, f_n: ArrayLike) -> NDArray[np.float64]:
     """τ = r × f, N·m (rows of r and f are paired; returns the sum over pairs)."""
     r = np.asarray(r_m, dtype=float).reshape(-1, 3)
     f = np.asarray(f_n, dtype=float).reshape(-1, 3)
-    if mutation.variant("newton.torque") == "swapped":
-        return np.cross(f, r).sum(axis=0)
-    return np.cross(r, f).sum(axis=0)
+    if mutation.variant("newton.torque_origin") == "centroid":  # (mistake operators: pbm.mutation)
+        r = r - r.mean(axis=0)
+    terms = np.cross(f, r) if mutation.variant("newton.torque") == "swapped" else np.cross(r, f)
+    return terms[-1].copy() if mutation.variant("newton.torque_sum") == "last" else terms.sum(axis=0)
 
 
 def angular_momentum(r_m: ArrayLike, masses_kg: ArrayLike, v_m_s: ArrayLike) -> NDArray[np.float64]:
@@ -49,11 +52,12 @@ def angular_momentum(r_m: ArrayLike, masses_kg: ArrayLike, v_m_s: ArrayLike) -> 
     r = np.asarray(r_m, dtype=float).reshape(-1, 3)
     v = np.asarray(v_m_s, dtype=float).reshape(-1, 3)
     m = np.asarray(masses_kg, dtype=float).reshape(-1)
+    if mutation.variant("newton.momentum_origin") == "centre_of_mass":
+        r = r - (m[:, None] * r).sum(axis=0) / m.sum()
     if mutation.variant("newton.momentum_mass") == "dropped":
         m = np.ones_like(m)
-    if mutation.variant("newton.momentum") == "swapped":
-        return np.cross(m[:, None] * v, r).sum(axis=0)
-    return np.cross(r, m[:, None] * v).sum(axis=0)
+    terms = np.cross(m[:, None] * v, r) if mutation.variant("newton.momentum") == "swapped" else np.cross(r, m[:, None] * v)
+    return terms[-1].copy() if mutation.variant("newton.momentum_sum") == "last" else terms.sum(axis=0)
 
 
 def angular_acceleration(inertia_kg_m2: ArrayLike, torque_n_m: ArrayLike) -> NDArray[np.float64]:

@@ -34,10 +34,15 @@ class ParticleSystem:
         self._gravity = mutation.coef("euler.gravity")
         self._reflect = mutation.variant("bounce.reflect") if restitution is not None else None
         self._rebound = mutation.variant("bounce.rebound") if restitution is not None else None
+        self._bounce_first = restitution is not None and mutation.variant("bounce.order") == "before_move"
         self._mutated = self._explicit or self._gravity != 1.0
 
     def step(self, dt: float) -> None:
         """One semi-implicit Euler step of dt seconds, then the slides' bounce."""
+        if self._bounce_first:  # (a mistake operator: the bounce at the start of the step, before the move)
+            self._bounce()
+            self._mutated_step(dt)
+            return
         if self._mutated:
             self._mutated_step(dt)
         else:

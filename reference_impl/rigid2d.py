@@ -123,6 +123,7 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
     if mutation.variant("hover.inertia") == "mass":
         inertia = m
     old_x, old_angle = update in ("explicit", "explicit_x"), update in ("explicit", "explicit_angle")
+    mean_x, mean_angle = update in ("trapezoid", "trapezoid_x"), update in ("trapezoid", "trapezoid_angle")
     # each thruster: (name, r, f local, its torque (r × f)_z in the body frame)
     table = [(name, r, f, (r[1] * f[0] - r[0] * f[1]) if swapped else (r[0] * f[1] - r[1] * f[0]))
              for name, r, f in craft.thrusters]
@@ -160,10 +161,13 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
         ovx, ovy, oomega = vx, vy, omega
         vx = vx + (dt / m) * fx
         vy = vy + (dt / m) * fy
-        x = x + dt * (ovx if old_x else vx)
-        y = y + dt * (ovy if old_x else vy)
+        if mean_x:
+            x, y = x + dt * 0.5 * (ovx + vx), y + dt * 0.5 * (ovy + vy)
+        else:
+            x = x + dt * (ovx if old_x else vx)
+            y = y + dt * (ovy if old_x else vy)
         omega = omega + (dt / inertia) * torque
-        angle = angle + dt * (oomega if old_angle else omega)
+        angle = angle + dt * (0.5 * (oomega + omega) if mean_angle else oomega if old_angle else omega)
         if k + 1 in recorded:
             rows.append((recorded[k + 1], x, y, vx, vy, angle, omega))
     craft.x, craft.v, craft.angle, craft.omega = np.array([x, y]), np.array([vx, vy]), angle, omega

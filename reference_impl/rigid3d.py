@@ -33,6 +33,19 @@ def quaternion_from_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:
     return q if q[0] >= 0 else -q
 
 
+def quaternions_from_matrices(Rs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`quaternion_from_matrix` of each of the matrices ``Rs`` (k × 3 × 3), in one call (k × 4)."""
+    from scipy.spatial.transform import Rotation
+
+    out = np.full((len(Rs), 4), np.nan)
+    ok = np.all(np.isfinite(Rs.reshape(len(Rs), -1)), axis=1)
+    if ok.any():
+        xyzw = Rotation.from_matrix(Rs[ok]).as_quat()
+        q = np.column_stack([xyzw[:, 3], xyzw[:, :3]])
+        out[ok] = np.where(q[:, :1] >= 0, q, -q)
+    return out
+
+
 class RigidBody3D:
     """ω and R as plain floats in the stepping loop: 3-vectors are too small for numpy to pay off
     (each numpy call costs about a microsecond), so one step is ~40 float operations in Python."""
@@ -53,7 +66,8 @@ class RigidBody3D:
         I1, I2, I3 = (float(v) for v in I)
         gyro = mutation.coef("euler.gyro_term") * (-1.0 if mutation.variant("euler.gyro") == "swapped" else 1.0)
         self._d = (gyro * (I3 - I2), gyro * (I1 - I3), gyro * (I2 - I1))
-        self._div = (1.0, 1.0, 1.0) if mutation.variant("euler.inverse") == "dropped" else (I1, I2, I3)
+        inverse = mutation.variant("euler.inverse")  # None, "dropped", "times"
+        self._div = {None: (I1, I2, I3), "dropped": (1.0, 1.0, 1.0), "times": (1 / I1, 1 / I2, 1 / I3)}[inverse]
         self._in_place = mutation.variant("euler.update") == "in_place"
         self._world = mutation.variant("orient.product") == "swapped"
         self._old_w = mutation.variant("orient.velocity") == "old"

@@ -39,7 +39,8 @@ class StopWatch:
         self._stop_paused = mutation.variant("watch.stop")  # None, "no_resume"
         self._restart = mutation.variant("watch.start") == "restart"
         self._to_now = mutation.variant("watch.elapsed") == "now"
-        self._paused_dt = mutation.variant("watch.paused_dt") == "counted"
+        self._paused_dt = mutation.variant("watch.paused_dt")  # None, "counted", "repeat"
+        self._last_dt = 0.0
 
     # -- state ------------------------------------------------------------------------------
     def is_running(self) -> bool:
@@ -63,9 +64,10 @@ class StopWatch:
     def resume(self) -> None:
         if not self._paused:
             return
-        if self._pauses != "not_moved":
-            length = self._clock() - self._pause_at
+        length = self._clock() - self._pause_at
+        if self._pauses not in ("not_moved", "check_only"):
             self._start += length
+        if self._pauses not in ("not_moved", "start_only"):
             self._last_check += length
         self._paused = False
 
@@ -87,10 +89,13 @@ class StopWatch:
         return (end - self._start) * 1e6
 
     def check_and_compute_dt(self) -> float:
+        if self._paused and self._paused_dt == "repeat":
+            return self._last_dt
         if not self._started or (self._paused and not self._paused_dt):
             return 0.0
         now = self._clock()
         dt, self._last_check = now - self._last_check, now
+        self._last_dt = dt * 1e6
         return dt * 1e6
 
 
