@@ -181,6 +181,12 @@ def _mutant_answer(op: mutation.Operator, case: PlannedCase, scheme_impl: Implem
     valid answer (a student making the same mistake gets no points for that case, and no comparison)."""
     request = case.request
     ref = case.references[scheme]
+    if op.splice is not None:
+        other = case.mutants.get(f"{op.splice[0]}@{scheme}")
+        if other is None or not ref["trajectory"]:
+            return None
+        return {"values": ref["values"], "trajectory": {**ref["trajectory"],
+                                                       **{k: other["trajectory"][k] for k in op.splice[1]}}}
     if op.site is not None:
         if op.site not in seen:
             return None

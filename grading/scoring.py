@@ -97,6 +97,7 @@ def fidelity(case: PlannedCase, result: Result) -> dict[str, Any]:
                                f" {cmp['diff']:.2g} (allowed {cmp['bound']:.2g})",
                     "hidden_message": f"matches {scheme.label} at this case's dt to round-off, with {note}"}
     scheme, cmp = tried[0]
+    closest = min((c for _, c in tried), key=lambda c: len(c["keys"]))  # what differs from the nearest scheme
     if len(tried) == 1:
         message = (f"differs from {scheme.label} at the same dt = {dt:g} s (the {scheme.implementation}"
                    f" implementation): {cmp['where']} (allowed: round-off, {cmp['bound']:.2g})")
@@ -108,7 +109,7 @@ def fidelity(case: PlannedCase, result: Result) -> dict[str, Any]:
         hidden = ("matches none of the schemes the slides present for it at this case's dt: "
                   + "; ".join(f"against {s.label}, {c['what']} departs first" for s, c in tried))
     return {"passed": False, "diff": cmp["diff"], "bound": cmp["bound"], "scheme": None, "message": message,
-            "hidden_message": hidden, "where": cmp["where"], "step": cmp["step"], "keys": cmp["keys"]}
+            "hidden_message": hidden, "where": closest["where"], "step": closest["step"], "keys": closest["keys"]}
 
 
 def _compare(case: PlannedCase, result: Result, ref: dict[str, Any]) -> dict[str, Any]:
@@ -170,7 +171,8 @@ def grade_case(case: PlannedCase, outcome: Result | BaseException, half: Result 
         hidden_first = signature.first_wrong_hidden(model, outcome.trajectory, case.truth, t)
         # what differs from the lecture's scheme (the first scheme; fidelity already compared every one)
         fid = out["fidelity"] or {}
-        out["differs"] = fid.get("keys") or _compare(case, outcome, case.reference)["keys"]
+        out["differs"] = fid.get("keys") or min((_compare(case, outcome, ref)["keys"] for ref in case.references.values()),
+                                                key=len)
     if spec.hidden:
         out["hints"] = _hidden_hints(out, hidden_first)
     return _total(out)

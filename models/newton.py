@@ -114,7 +114,8 @@ class Newton(ModelSpec):
                         ("early", "with the sum of the forces one force short (the last one left out)"),
                         ("last", "with only the last force (the sum overwritten instead of added to)")),
         mutation.choice("newton.torque_sum", "the sum of the torques", "τ = Σ rᵢ × fᵢ over every force",
-                        ("last", "with only the last force's torque (the sum overwritten instead of added to)")),
+                        ("last", "with only the last force's torque (the sum overwritten instead of added to)"),
+                        ("of_sums", "with (Σ rᵢ) × (Σ fᵢ) in place of Σ rᵢ × fᵢ")),
         mutation.choice("newton.momentum_sum", "the sum of the angular momenta", "H = Σ rᵢ × mᵢ·vᵢ over every"
                         " particle", ("last", "with only the last particle's (the sum overwritten instead of added"
                                               " to)")),

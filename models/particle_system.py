@@ -115,7 +115,8 @@ class ParticleSystem(ModelSpec):
     # -- mistake operators (pbm.mutation) --
     sites = (*EULER_SITES, *KINEMATIC_SITES,
              mutation.choice("system.mean", "the cloud's mean", "the mean position (1/n)·Σ xᵢ and velocity (1/n)·Σ vᵢ",
-                             ("sum", "with the particles' positions and velocities summed instead of averaged")),
+                             ("sum", "with the particles' positions and velocities summed instead of averaged"),
+                             ("n_minus_1", "with the sums divided by n − 1 instead of n")),
              mutation.choice("system.velocities", "the particles' velocities", "particle i starts with its own"
                              " initial_velocities[i]", ("first", "with every particle given the first particle's"
                                                                  " initial velocity")))

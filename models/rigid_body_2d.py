@@ -443,6 +443,9 @@ SITES = (
                     ("local", "with the thrusters' forces left in the body frame (not turned by R(Ω))"),
                     ("inverse", "with the thrusters' forces turned the other way, by R(−Ω)")),
     mutation.order("hover.torque", "the cross product r × f", "τ = Σ (r × f)_z = Σ (r_x·f_y − r_y·f_x)"),
+    mutation.choice("hover.torque_sign", "the thrusters' torques", "τ = Σ (r × f)_z, each with its sign (a thruster"
+                    " on the left turns the craft the other way)", ("magnitude", "with each torque taken as |r × f|"
+                                                                                 " (its sign lost)")),
     mutation.choice("hover.torque_frame", "the torque's frame", "τ = Σ (r × f)_z with r and f both in the body frame",
                     ("world", "with each torque taken from the force already turned into the world frame"
                               " (r × R(Ω)·f)")),

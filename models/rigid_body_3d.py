@@ -335,7 +335,9 @@ SITES = (
                   ops=("dropped", "doubled", "halved")),
     mutation.choice("euler.inverse", "I⁻¹", "α = I⁻¹·(τ − ω × I·ω): each component divided by its moment Iᵢ",
                     ("dropped", "without dividing by the moments (α = τ − ω × I·ω)"),
-                    ("times", "with the torque multiplied by the moments instead of divided (α = I·(τ − ω × I·ω))")),
+                    ("times", "with the torque multiplied by the moments instead of divided (α = I·(τ − ω × I·ω))"),
+                    *((order, "with α₁, α₂, α₃ divided by " + ", ".join(f"I{'₁₂₃'[int(i)]}" for i in order)
+                       + " (the moments mixed up)") for order in ("021", "102", "120", "201", "210"))),
     mutation.choice("euler.update", "the update of ω", "ω ← ω + dt·α with α from the ω before the step, all three"
                     " components together", ("in_place", "with ω₁, ω₂, ω₃ updated one after another in place, each"
                                              " from the components already updated")),

@@ -182,7 +182,9 @@ class Operator:
     alternative: Alternative | None = None
     params: Callable[[dict[str, Any]], dict[str, Any] | None] | None = None
     answer: Callable[[dict[str, Any], dict[str, Any], dict[str, Any] | None], tuple[dict, dict | None] | None] | None = None
-    family: str = "code"  # "code", "constant", "precision", "unit"
+    #: (another operator's key, series keys): the right answer with those series taken from that operator's
+    splice: tuple[str, tuple[str, ...]] | None = None
+    family: str = "code"  # "code", "constant", "precision", "unit", "order", "derived", "convention", "lag"
 
 
 def _minus(text: str) -> str:
@@ -296,6 +298,7 @@ UNIT_CONFUSIONS: dict[str, tuple[tuple[str, float, str], ...]] = {
     "us": (("s", 1e-6, "seconds instead of microseconds (× 10⁻⁶)"),
            ("ms", 1e-3, "milliseconds instead of microseconds (× 10⁻³)")),
     "rad": (("deg", 180.0 / math.pi, "degrees instead of radians"),),
+    "m": (("cm", 100.0, "centimetres instead of metres (× 100)"), ("mm", 1000.0, "millimetres instead of metres (× 1000)")),
     "rad/s": (("deg/s", 180.0 / math.pi, "degrees per second instead of radians per second"),),
 }
 
@@ -384,9 +387,26 @@ def order_operators(spec: Any) -> list[Operator]:
     return out
 
 
+def lag_operators(spec: Any) -> list[Operator]:
+    """One series of a time-stepped answer recorded one step behind (before the step that updates it), the
+    others right: the series spliced from the ``run.sample`` site's mutant, where the spec has that site."""
+    if not any(site.name == "run.sample" for site in spec.sites) or len(spec.trajectory) <= 2:
+        return []
+    out = []
+    for key in spec.trajectory:
+        if key == "t":
+            continue
+        name = key.replace("_", " ")
+        text = (f"your {name} samples are each one step behind (recorded before the step that updates them); the"
+                " other quantities are right: record the state after each step")
+        out.append(Operator(f"lagged:{key}", spec.name, text, text, splice=("run.sample:before_step", (key,)),
+                            family="lag"))
+    return out
+
+
 def operators(spec: Any, published: dict[str, list[Any]] | None = None) -> list[Operator]:
     """Every operator of a model: its code's sites, its constants, its outputs' units."""
     return [*code_operators(spec), *constant_operators(spec, published or {}), *unit_operators(spec),
-            *order_operators(spec), *spec.more_operators]
+            *order_operators(spec), *lag_operators(spec), *spec.more_operators]
 
 

@@ -125,7 +125,10 @@ class ReferenceEngine(Implementation):
     @staticmethod
     def _mean(x: np.ndarray) -> list[float]:
         """The particles' mean (their sum where a mistake operator asks for it)."""
-        return (x.sum(axis=0) if mutation.variant("system.mean") == "sum" else x.mean(axis=0)).tolist()
+        how = mutation.variant("system.mean")
+        if how is None:
+            return x.mean(axis=0).tolist()
+        return (x.sum(axis=0) / (1 if how == "sum" else max(len(x) - 1, 1))).tolist()
 
     def run_particle(self, request: Request) -> Result:
         p = request.params

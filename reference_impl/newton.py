@@ -44,7 +44,10 @@ def torque(r_m: ArrayLike, f_n: ArrayLike) -> NDArray[np.float64]:
     if mutation.variant("newton.torque_origin") == "centroid":  # (mistake operators: pbm.mutation)
         r = r - r.mean(axis=0)
     terms = np.cross(f, r) if mutation.variant("newton.torque") == "swapped" else np.cross(r, f)
-    return terms[-1].copy() if mutation.variant("newton.torque_sum") == "last" else terms.sum(axis=0)
+    how = mutation.variant("newton.torque_sum")
+    if how == "of_sums":
+        return np.cross(r.sum(axis=0), f.sum(axis=0))
+    return terms[-1].copy() if how == "last" else terms.sum(axis=0)
 
 
 def angular_momentum(r_m: ArrayLike, masses_kg: ArrayLike, v_m_s: ArrayLike) -> NDArray[np.float64]:

@@ -67,7 +67,8 @@ class RigidBody3D:
         gyro = mutation.coef("euler.gyro_term") * (-1.0 if mutation.variant("euler.gyro") == "swapped" else 1.0)
         self._d = (gyro * (I3 - I2), gyro * (I1 - I3), gyro * (I2 - I1))
         inverse = mutation.variant("euler.inverse")  # None, "dropped", "times"
-        self._div = {None: (I1, I2, I3), "dropped": (1.0, 1.0, 1.0), "times": (1 / I1, 1 / I2, 1 / I3)}[inverse]
+        divisors = {None: (I1, I2, I3), "dropped": (1.0, 1.0, 1.0), "times": (1 / I1, 1 / I2, 1 / I3)}
+        self._div = divisors[inverse] if inverse in divisors else tuple((I1, I2, I3)[int(i)] for i in inverse)
         self._in_place = mutation.variant("euler.update") == "in_place"
         self._world = mutation.variant("orient.product") == "swapped"
         self._old_w = mutation.variant("orient.velocity") == "old"
