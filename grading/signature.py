@@ -106,8 +106,8 @@ def analyse(label: str, keys: tuple[str, ...], err: dict[str, np.ndarray], preds
             msg = (f"your {label} error has the sign and size of semi-implicit Euler, the lecture's scheme"
                    f" ({ratio:.3f} × its predicted error{order_txt})")
         else:
-            msg = (f"your {label} error has the sign and size of {name}'s predicted error ({ratio:.3f} × it"
-                   f"{order_txt}), not of the lecture's semi-implicit Euler")
+            msg = (f"your {label} error has the sign and size of the error {name} predicts ({ratio:.3f} × it"
+                   f"{order_txt}), not of the lecture's semi-implicit Euler's")
         return Signature(best, ties, ratio, residual, order, False, msg)
     semi = fits.get("semi_implicit_euler")
     sign, how = "", ""

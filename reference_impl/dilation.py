@@ -58,7 +58,6 @@ OTHER_FORMS = {
     "not_squared": lambda dt, v, c: dt / math.sqrt(1 - v / c),
     "inverted": lambda dt, v, c: dt * math.sqrt(1 - (v / c) ** 2),
     "taylor": lambda dt, v, c: dt * (1 + 0.5 * (v / c) ** 2),
-    "naive_beta": lambda dt, v, c: dt / math.sqrt(1.0 - (v / c) * (v / c)),
 }
 
 

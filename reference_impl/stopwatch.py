@@ -108,31 +108,21 @@ def replay(events: list[dict]) -> dict[str, list[float] | float]:
     """
     now = [0.0]
     watch = StopWatch(clock=lambda: now[0])
-    dts, totals = [], []
+    running = mutation.variant("watch.frame") == "running"  # (a mistake operator: the other convention)
+    dts, totals, since = [], [], 0.0
     for ev in events:
         now[0] = float(ev["t"])
         kind = ev["event"]
         if kind == "frame":
-            dts.append(watch.check_and_compute_dt())
+            dt = watch.check_and_compute_dt()
             totals.append(watch.get_elapsed_time())
+            if running:  # each frame's dt: the elapsed time since the previous frame, from each (real) start
+                dt, since = totals[-1] - since, totals[-1]
+            dts.append(dt)
         elif kind in ("start", "stop", "pause", "resume"):
+            if kind == "start" and not watch.is_running():
+                since = 0.0
             getattr(watch, kind)()
         else:
             raise ValueError(f"unknown stopwatch event {kind!r}")
-    if mutation.variant("watch.frame") == "running":
-        dts = _running_differences(events, totals)
     return {"frame_dt_us": dts, "total_elapsed_us": totals, "elapsed_us": watch.get_elapsed_time()}
-
-
-def _running_differences(events: list[dict], totals: list[float]) -> list[float]:
-    """The other frame-dt convention: each frame's dt is the running time since the previous frame (from the
-    elapsed times), so the slice before a pause arrives with the first frame inside it; a start resets it."""
-    dts, prev = [], 0.0
-    for ev in events:
-        if ev["event"] == "start":
-            prev = 0.0
-        elif ev["event"] == "frame":
-            total = totals[len(dts)]
-            dts.append(total - prev)
-            prev = total
-    return dts

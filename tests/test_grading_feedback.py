@@ -1,7 +1,7 @@
-"""Feedback names the cause (issue 9 §4): each flaw of tests/fixtures/flawed/ is named in its feedback — a
-recognised mistake or a constant read back from the student's own trajectory —, loses points only where it
-shows, and a correct answer is never named; hidden cases say as much minus their inputs; each sample is
-judged against its own time's bound.
+"""Feedback names the cause (issues 9 §4, 16): each flaw of tests/fixtures/flawed/ is named in its feedback —
+the mistake operator whose mutant reproduces its answers on every case, a hard-coded constant by its value —,
+loses points only where it shows, and a correct answer is never named; hidden cases say as much minus their
+inputs; each sample is judged against its own time's bound; the page opens with what is wrong.
 
 Where a flaw shows is derived here from the cases' parameters (the comments say why), independently of
 the grader; losses are counted against the correct example's own report, case by case.
@@ -16,14 +16,12 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 from test_grading_support import EXAMPLES, FLAWED, by_case, default_plan, graded
 
-from grading import constants, diagnosis, signature
+from grading import signature
 from grading.feedback import render
 from grading.gradescope import results_json
-from grading.plan import FLOAT32
+from grading.scoring import grade_cases
 from grading.submission import SubmissionEngine
 from models.rigid_body_2d import on_at
 from pbm import registry
@@ -58,30 +56,32 @@ def segment_ends_early(case) -> bool:
     return any(seg["end"] < case.request.duration for seg in case.request.params["schedule"])
 
 
-#: fixture → (the cases where its flaw shows, the name feedback gives it: a mistake's or "constant:<name>")
+#: fixture → (the cases where its flaw shows, the operator that names it)
 FLAWS = {
-    # g = −10 in the particle step: every particle model's case has g = −9.8
-    "hardcoded_g": (lambda c: c.model in ("particle", "particle_system", "bouncing_ball"), "constant:g"),
+    # g = −10 in the particle step: no case of the particle models has g = −10
+    "hardcoded_g": (lambda c: c.model in ("particle", "particle_system", "bouncing_ball"), "constant:g=g = −10 m/s²"),
     # k_d = 0.3: every rigid-body case but those whose kd is 0.3 (the hidden straight run)
-    "hardcoded_kd": (lambda c: c.model == "rigid_body_2d" and c.request.params["kd"] != 0.3, "constant:kd"),
+    "hardcoded_kd": (lambda c: c.model == "rigid_body_2d" and c.request.params["kd"] != 0.3,
+                     "constant:kd=k_d = 0.3 N·s/m"),
     # e = 0.9: only a bounce with another e (the hidden one)
     "hardcoded_e": (lambda c: c.model == "bouncing_ball" and c.request.params["restitution"] != 0.9,
-                    "constant:restitution"),
+                    "constant:restitution=e = 0.9"),
     # τ from 0: only where an applied torque is given
     "ignored_torque": (lambda c: c.model == "rigid_body_2d" and c.request.params["applied_torque"] != 0,
-                       "applied_torque_ignored"),
-    "cylinder_half": (lambda c: c.model == "inertia" and c.request.params["shape"] == "cylinder", "cylinder_half"),
+                       "hover.applied:dropped"),
+    "cylinder_half": (lambda c: c.model == "inertia" and c.request.params["shape"] == "cylinder",
+                      "inertia.cylinder:half"),
     # 1 − v/c is not 1 − v²/c² at any speed 0 < v < c
     "dilation_not_squared": (lambda c: c.model == "time_dilation" and 0 < c.request.params["v"],
-                             "dilation_not_squared"),
+                             "dilation.form:not_squared"),
     # every bounce has impacts
-    "no_reflection": (lambda c: c.model == "bouncing_ball", "no_reflection"),
-    "restitution_twice": (lambda c: c.model == "bouncing_ball", "restitution_twice"),
-    "schedule_end_ignored": (lambda c: c.model == "rigid_body_2d" and segment_ends_early(c), "schedule_end_ignored"),
+    "no_reflection": (lambda c: c.model == "bouncing_ball", "bounce.reflect:kept"),
+    "restitution_twice": (lambda c: c.model == "bouncing_ball", "bounce.rebound:twice"),
+    "schedule_end_ignored": (lambda c: c.model == "rigid_body_2d" and segment_ends_early(c), "hover.schedule:no_end"),
     # without ω there is no drag on it to miss
-    "no_angular_drag": (lambda c: c.model == "rigid_body_2d" and turning(c), "no_angular_drag"),
+    "no_angular_drag": (lambda c: c.model == "rigid_body_2d" and turning(c), "hover.drag_w:dropped"),
     "torque_of_world_force": (lambda c: c.model == "rigid_body_2d" and turned_while_pushed(c),
-                              "torque_of_world_force"),
+                              "hover.torque_frame:world"),
 }
 
 
@@ -101,9 +101,9 @@ def correct():
 
 def named(case_record) -> str | None:
     m = case_record.get("mistake")
-    if m is None:
+    if m is None or not m.get("identified"):
         return None
-    return "constant:" + "+".join(m["constants"]) if m["name"] == "constants" else m["name"]
+    return "+".join(m["operators"])
 
 
 @pytest.mark.parametrize("fixture", sorted(FLAWS))
@@ -122,24 +122,19 @@ def test_each_flaw_loses_only_where_it_shows_and_is_named(fixture):
         assert named(c) == name, (c["name"], c.get("mistake"))
 
 
-def test_constants_are_named_with_the_value_read_back_and_the_requests():
+def test_constants_are_named_by_the_value_used_and_hidden_ones_without_the_cases():
     cs = by_case(graded("tests/fixtures/flawed/hardcoded_g"))
     assert cs["free_fall"]["mistake"]["message"] == (
-        "your free fall matches g = −10.00 m/s² (from the slope of your velocity); this case gives −9.8: read g"
-        " from the request")
-    assert "g = −10.00 m/s² (from the slope of your velocity between bounces)" in cs["bouncing_ball"]["mistake"][
-        "message"]
-    assert "g = −10.00 m/s² (from your particles' mean velocity)" in cs["particle_explosion"]["mistake"]["message"]
-    assert cs["free_fall_hidden"]["mistake"]["message"] == "your free fall's g is not this case's: read g from the request"
+        "your answers match the lecture's computation with g = −10 m/s² (the course's C++ code's value) in place of"
+        " the request's g: read g from the request")
+    assert cs["free_fall_hidden"]["mistake"]["message"] == (
+        "you used g = −10 m/s² (the course's C++ code's value); this case's g is different: read g from the request")
     kd = by_case(graded("tests/fixtures/flawed/hardcoded_kd"))
-    assert kd["hovercraft_straight"]["mistake"]["message"].startswith(
-        "your hovercraft straight matches k_d = 0.3000 N·s/m (from your velocity's response to the drag); this"
-        " case gives 0.5")
-    assert "k_d = 0.3000 N·m·s (from your ω's response to the drag)" in kd["constant_torque_spin"]["mistake"]["message"]
+    assert "with k_d = 0.3 N·s/m (the course's C++ code's value)" in kd["hovercraft_straight"]["mistake"]["message"]
     e = by_case(graded("tests/fixtures/flawed/hardcoded_e"))["bouncing_ball_hidden"]
-    assert e["mistake"]["message"] == ("your bouncing ball's e is not this case's: it is e = 0.9, the value of the"
-                                       " visible cases: read the restitution e from the request")
-    assert "0.8" not in json.dumps(e["mistake"]) and "estimate" not in json.dumps(e["constants"])
+    assert e["mistake"]["message"] == ("you used e = 0.9 (the slides' CParticle::simulate's value); this case's e is"
+                                       " different: read restitution from the request")
+    assert "0.8" not in json.dumps(e["mistake"])
 
 
 def test_the_courses_float_kd_is_the_lecture_scheme_and_is_named():
@@ -174,48 +169,48 @@ def test_a_single_precision_constant_the_course_keeps_in_double_still_differs():
         assert fidelity(case, res)["passed"] is passes, params
 
 
-def test_the_signature_does_not_name_a_closest_integrator_once_a_cause_is_known():
-    c = by_case(graded("tests/fixtures/flawed/hardcoded_g"))["free_fall"]
-    assert "closest" not in c["signature"]["message"]
-    assert "not from the integrator" in c["signature"]["message"]
+def test_the_signature_names_no_integrator_it_does_not_match():
+    """A schedule with the wrong boundary is no integrator's error: the signature says so and names none (once
+    it sent the student to position-first Euler)."""
+    c = by_case(graded("tests/fixtures/flawed/schedule_end_ignored"))["hovercraft_turn"]
+    assert "closest" not in c["signature"]["message"] and "position-first" in c["signature"]["message"]
+    assert c["signature"]["message"].startswith("your hovercraft turn error is not the first-order error of")
 
 
 # -- a correct answer is never named ---------------------------------------------------------------------
 
-def test_the_lecture_schemes_answers_name_no_constant_and_no_mistake():
-    """Every scheme the slides present, at every case's dt: no constant differs, no mistake matches (the
-    estimates' tolerances hold for them, not only on the rubric's defaults)."""
-    for case in cases():
-        for name, ref in case.references.items():
-            result = Result("ref", "ref", ref["values"], ref["trajectory"])
-            off = [c for c in constants.estimates(case, result) if c.differs]
-            assert not off, (case.spec.name, name, off)
-            found = diagnosis.match(ref["values"], case.mistakes)
-            _, _, param = name.partition(FLOAT32)  # a course float rounded: only its own advice may match
-            assert found is None or found["name"] == f"single_precision_{param}", (case.spec.name, name)
-    assert any(constants.estimates(c, Result("r", "r", c.reference["values"], c.reference["trajectory"]))
-               for c in cases() if c.model == "rigid_body_2d")  # the estimates are made, not skipped
+def test_the_lecture_schemes_answers_name_no_mistake():
+    """Every scheme the slides present (and each with a course float rounded), at every case's dt, as a
+    submission: full marks, and no likely cause anywhere."""
+    plan = default_plan()
+    for scheme in {name for c in cases() for name in c.references}:
+        outcomes = {c.spec.name: Result("ref", "ref", c.references[scheme]["values"], c.references[scheme]["trajectory"])
+                    for c in cases() if scheme in c.references}
+        graded_cases = grade_cases(plan, outcomes, names=set(outcomes))
+        assert all(g["mistake"] is None for g in graded_cases), scheme
+        assert all(g["score"] == pytest.approx(g["max_score"]) for g in graded_cases), scheme
 
 
 def test_a_faithful_scheme_other_than_the_lectures_is_not_called_a_constant():
-    """Explicit Euler updates v exactly as semi-implicit Euler does: g, e and the drag read back the same."""
+    """Explicit Euler updates v exactly as semi-implicit Euler does: it is named as explicit Euler, never as a
+    constant."""
     report = graded("tests/fixtures/flawed/explicit_euler")
-    assert not [c["name"] for c in report["cases"] if c.get("constants")]
+    assert not [c["name"] for c in report["cases"] if c.get("mistake") and
+                any(op.startswith(("constant:", "float32:")) for op in c["mistake"].get("operators", []))]
 
 
 def test_the_correct_example_is_named_nowhere():
-    """The example solution's own answers, case by case whatever it scores: no constant read back from them
-    differs from the request's, no mistake matches them."""
+    """The example solution's own answers, graded across the cases: no likely cause on any case."""
     plan = default_plan()
     engine = SubmissionEngine(str(EXAMPLES / "python" / "solution.py"), plan.rubric.limits.run_limits())
     try:
         results = engine.run_many([c.request for c in plan.cases])
     finally:
         engine.submission.close()
-    for case, result in zip(plan.cases, results):
-        assert isinstance(result, Result), (case.spec.name, result)
-        assert not [c for c in constants.estimates(case, result) if c.differs], case.spec.name
-        assert diagnosis.match(result.values, case.mistakes) is None, case.spec.name
+    assert all(isinstance(r, Result) for r in results)
+    graded_cases = grade_cases(plan, {c.spec.name: r for c, r in zip(plan.cases, results)}, names={
+        c.spec.name for c in plan.cases})
+    assert all(g["mistake"] is None for g in graded_cases)
 
 
 # -- hidden cases: as specific, without their inputs -------------------------------------------------------
@@ -235,6 +230,8 @@ def _secrets(case) -> set[float]:
             public |= set(_numbers(json.dumps(c.spec.set)))
     sc = catalog.get(case.spec.scenario)
     public |= set(_numbers(json.dumps(sc.request().params)))
+    # the course's own constants a program might have written in (the spec's constants_written): public too
+    public |= {x for w in registry.model(case.model).constants_written for x in _numbers(w.text)}
     if sc.time is not None:
         public |= {sc.time.dt, sc.time.duration}
     mine = set(_numbers(json.dumps(case.spec.set))) | {x for x in (case.spec.dt, case.spec.duration) if x}
@@ -323,13 +320,14 @@ def test_a_flaws_first_wrong_time_is_where_its_error_first_passes_that_times_bou
     assert first is not None
     rec = by_case(graded(f"tests/fixtures/flawed/{fixture}"))[case_name]
     i, _ratio, key = first
-    assert rec["first_wrong"].startswith(f"{key.replace('_', ' ')} goes wrong first: at t = {t[i]:.4g} s ")
+    step = case.request.sample_steps()[i]
+    assert rec["first_wrong"].startswith(f"{key.replace('_', ' ')} goes wrong first: at step {step} (t = {t[i]:.4g} s) ")
     assert " its is " not in rec["first_wrong"]
 
 
 def test_a_scalar_series_reads_it_is():
     rec = by_case(graded("tests/fixtures/flawed/ignored_torque"))["constant_torque_spin"]
-    assert re.match(r"(angle|angular velocity) goes wrong first: at t = [\d.]+ s it is ", rec["first_wrong"])
+    assert re.match(r"(angle|angular velocity) goes wrong first: at step \d+ \(t = [\d.]+ s\) it is ", rec["first_wrong"])
 
 
 def test_per_sample_bounds_at_the_final_time_are_the_scalar_bounds():
@@ -359,38 +357,6 @@ def test_a_missing_package_is_told_the_standard_library_rule(tmp_path):
     assert "No module named 'numpy'" in message and "standard library only" in message and "\n" not in message
 
 
-def test_every_predicted_mistake_is_recognised_as_itself():
-    """A program that makes exactly one known mistake is named by it: each mistake's answer on each case
-    matches that mistake first, unless an earlier one gives the same answer on that case (at v = 1 m/s the
-    naive and the inverted dilation both round to Δt: nothing tells them apart), and the answer differs from
-    the correct one (else the mistake would not be listed)."""
-    seen = set()
-    for case in cases():
-        for m in case.mistakes:
-            found = diagnosis.match(m["values"], case.mistakes)
-            assert found is not None, (case.spec.name, m["name"])
-            same = found["name"] == m["name"] or diagnosis.match(found["values"], [m]) is not None
-            assert same, (case.spec.name, m["name"], found["name"])
-            assert diagnosis.match(m["values"], [{"name": "correct", "values": case.reference["values"]}]) is None
-            seen.add(m["name"])
-    assert {"disc_as_ring", "ring_as_disc", "disc_in_plane_zero", "rectangle_in_plane_zero"} <= seen
-
-
-@settings(max_examples=60, deadline=None, derandomize=True, database=None)
-@given(h=st.floats(0, 3), vy=st.floats(-3, 3), e=st.floats(0, 1), g=st.floats(-20, -0.5),
-       dt=st.sampled_from([1e-3, 5e-3, 2e-2]))
-def test_the_bounce_mistakes_replay_the_references_bounce(h, vy, e, g, dt):
-    """The bounce's mistakes are the slides' bounce with one change (models.bouncing_ball.slides_bounce):
-    unchanged, it is the reference's bounce bit for bit on any valid ball (e = 0 and a ball lying on the
-    ground included), so a mistake's answer differs from the correct one only by its flaw."""
-    from models.bouncing_ball import slides_bounce
-
-    req = catalog.get("bouncing_ball").request(dt=dt, duration=2.0, overrides={
-        "x0": [0.0, h, 0.0], "v0": [0.0, vy, 0.0], "restitution": e, "g": [0.0, g, 0.0]})
-    mine, ref = slides_bounce(req), registry.get("reference").run(req).values
-    assert {k: list(map(float, v)) for k, v in mine.items()} == {k: list(map(float, ref[k])) for k in mine}
-
-
 def test_the_courses_own_classes_fed_the_requests_parameters_get_full_marks():
     """Issue 9's bar: the course's classes as the brief describes them (tests/fixtures/course: the kinematic
     closed form at the accumulated elapsed time for free fall, the projectile and the explosion, CParticle's
@@ -405,3 +371,45 @@ def test_the_courses_own_classes_fed_the_requests_parameters_get_full_marks():
     assert "CParticle::simulate" in cs["particle_explosion"]["fidelity"]["message"]
     floats = [c for c in of("rigid_body_2d") if float(np.float32(c.request.params["kd"])) != c.request.params["kd"]]
     assert floats and all("kd in single precision" in cs[c.spec.name]["fidelity"]["message"] for c in floats)
+
+
+# -- the page: the answer first ---------------------------------------------------------------------------------
+
+def _text(page: str) -> str:
+    return html.unescape(re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", page)))
+
+
+def test_the_page_opens_with_what_is_wrong_where_and_the_likely_cause():
+    report, _ = report_of("tests/fixtures/flawed/drag_sign")
+    text = _text(report["html"])
+    head = text[text.index("What is wrong"):text.index("By model")]
+    assert "The 2D rigid body and the hovercraft" in head and "hovercraft_turn" in head
+    assert "Likely cause: your answers match the lecture's computation with the sign of the drag on v reversed" in head
+    assert "hovercraft_turn — inputs: mass = 1 kg" in head  # the visible case's inputs, right there
+    assert head.index("What is wrong") < head.index("Likely cause")
+
+
+def test_an_unexplained_loss_says_so_with_what_differs_and_where():
+    report, _ = report_of("tests/fixtures/flawed/elapsed_summed_from_dts")  # a mistake no operator is
+    text = _text(report["html"])
+    head = text[text.index("What is wrong"):text.index("By model")]
+    assert "Likely cause" not in head
+    assert "Cause not identified." in head and "what differs from the lecture's scheme: total elapsed us" in head
+    assert "stopwatch — inputs: events = [" in head
+
+
+def test_a_correct_page_says_nothing_is_wrong_and_shows_each_cases_inputs():
+    report, _ = report_of("examples/python/solution.py")
+    text = _text(report["html"])
+    assert "What is wrong nothing every case has full marks" in text
+    assert "Likely cause" not in text and "Cause not identified" not in text
+    # the stopwatch's script and the light clock's v, L and ticks are on the page
+    assert "Inputs: events = [t: 10, event: start; t: 10.016, event: frame" in text
+    assert "Inputs: v = 1.8e+08 m/s, mirror_distance = 1 m, ticks = 10" in text
+
+
+def test_the_page_shows_no_internal_names():
+    report, _ = report_of("tests/fixtures/flawed/hardcoded_kd")
+    text = _text(report["html"])
+    for name in ("comparisons.theory", "second_order_error", "e₂ from the next order"):
+        assert name not in text

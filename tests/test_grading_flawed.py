@@ -98,10 +98,11 @@ def test_explicit_euler_loses_fidelity_and_only_the_bounce_accuracy_it_earns():
     assert_losses(report, expected)
     cases = by_case(report)
     for name in ("free_fall", "projectile"):
-        assert "has the sign and order of explicit Euler" in cases[name]["signature"]["message"]
+        assert "has the sign and size of the error explicit Euler" in cases[name]["signature"]["message"]
         assert cases[name]["signature"]["ratio"] == pytest.approx(1.0, abs=0.02)
-    for name in ("particle_explosion", "bouncing_ball", "bouncing_ball_hidden"):
-        assert cases[name]["mistake"]["name"] == "explicit_euler"
+    for name in expected:  # the mutant with x moved by the old v reproduces every case of each model
+        assert cases[name]["mistake"]["operators"] == ["euler.update:explicit"], name
+        assert "velocity from before the step (explicit Euler)" in cases[name]["mistake"]["message"]
     message = cases["free_fall"]["fidelity"]["message"]
     assert "matches none of the schemes the slides present for it" in message
     assert "against the slides' semi-implicit Euler" in message and "kinematic closed form" in message
@@ -117,7 +118,7 @@ def test_wrong_cylinder_inertia_loses_the_cylinder_cases_only():
     assert_losses(report, expected)
     for name in expected:
         c = by_case(report)[name]
-        assert c["mistake"]["name"] == "cylinder_third"
+        assert c["mistake"]["operators"] == ["inertia.cylinder:third"]
         assert c["first_wrong"].startswith("inertia_diagonal[0]")
 
 
@@ -136,14 +137,16 @@ def test_drag_with_the_wrong_sign_loses_translation_but_not_rotation():
         translational = [m for m in checks if m.startswith(("position", "velocity"))]
         expected[name] = (case.spec.points * len(translational) / len(checks), case.spec.fidelity_points)
     assert set(expected) == {"hovercraft_straight", "hovercraft_straight_hidden", "hovercraft_turn",
-                             "hovercraft_turn_hidden"}
+                             "hovercraft_turn_hidden", "hovercraft_heavy_hidden"}
     assert_losses(report, expected)
     cases = by_case(report)
     for name in expected:
-        assert cases[name]["mistake"]["name"] == "drag_sign"
-        assert "drag force added instead of subtracted" in cases[name]["mistake"]["message"]
+        assert cases[name]["mistake"]["operators"] == ["hover.drag_v:sign"]
+        assert "with the sign of the drag on v reversed" in cases[name]["mistake"]["message"]
     assert cases["hovercraft_turn"]["first_wrong"].startswith("velocity goes wrong first")
-    assert "matches none of" in cases["hovercraft_turn"]["signature"]["message"]
+    # the error is no Euler variant's: the signature says so and names none (the cause is the mutant's)
+    assert "is not the first-order error of" in cases["hovercraft_turn"]["signature"]["message"]
+    assert "closest" not in cases["hovercraft_turn"]["signature"]["message"]
 
 
 # -- a stopwatch that counts paused time -------------------------------------------------------------
@@ -152,10 +155,10 @@ def test_stopwatch_counting_paused_time_loses_the_cases_with_pauses():
     report = graded("tests/fixtures/flawed/stopwatch_paused")
     expected = {n: everything(c) for n, c in cases_of(model="stopwatch").items()
                 if any(ev["event"] == "pause" for ev in c.request.params["events"])}
-    assert len(expected) == 2 and len(cases_of(model="stopwatch")) == 3  # one case has no pause: kept
+    assert len(expected) == 3 and len(cases_of(model="stopwatch")) == 4  # one case has no pause: kept
     assert_losses(report, expected)
     for name in expected:
-        assert by_case(report)[name]["mistake"]["name"] == "counts_paused_time"
+        assert by_case(report)[name]["mistake"]["operators"] == ["watch.pause:ignored"]
 
 
 def test_the_other_frame_dt_convention_loses_only_frame_dt_and_is_named():
@@ -163,19 +166,34 @@ def test_the_other_frame_dt_convention_loses_only_frame_dt_and_is_named():
     (17 ms instead of 0) and the rest of a stopped run in the frame after the stop: wrong where the script
     pauses or stops between frames, by ≥ 1 ms ≫ 10 × the 1e-3 µs bound, so its one check of three scores 0;
     the elapsed times are the course's and keep their two thirds."""
-    from models.stopwatch import _slice_in_paused_frame, replay
+    from models.stopwatch import replay
 
     report = graded("tests/fixtures/flawed/stopwatch_slice")
     expected = {}
     for name, c in cases_of(model="stopwatch").items():
-        if _slice_in_paused_frame(c.request)["frame_dt_us"] != replay(c.request.params["events"])["frame_dt_us"]:
+        events = c.request.params["events"]
+        course = replay(events)
+        if _running_time_differences(events, course["total_elapsed_us"]) != course["frame_dt_us"]:
             expected[name] = (c.spec.points / 3, 0.0)
     assert expected  # the default rubric's scripts pause or stop between frames
     assert_losses(report, expected)
     for name in expected:
         case = by_case(report)[name]
-        assert case["mistake"]["name"] == "slice_in_paused_frame"
+        assert case["mistake"]["operators"] == ["watch.frame:running"]
         assert [ln["metric"] for ln in case["accuracy"]["checks"] if ln["credit"] < 1] == ["frame_dt_error_max"]
+
+
+def _running_time_differences(events, totals):
+    """The other convention, written here from its definition: each frame's dt is the running (elapsed) time
+    since the previous frame, measured afresh from each start."""
+    dts, prev = [], 0.0
+    for ev in events:
+        if ev["event"] == "start":
+            prev = 0.0
+        elif ev["event"] == "frame":
+            dts.append(totals[len(dts)] - prev)
+            prev = totals[len(dts) - 1]
+    return dts
 
 
 # -- the naive dilation formula ----------------------------------------------------------------------
@@ -197,7 +215,7 @@ def test_naive_dilation_loses_the_excess_at_low_speed_and_everything_near_c():
     assert set(expected) == {"time_dilation_walking", "time_dilation_car_hidden", "time_dilation_near_c_hidden"}
     assert_losses(report, expected)
     for name in expected:
-        assert by_case(report)[name]["mistake"]["name"] == "naive_dilation"
+        assert by_case(report)[name]["mistake"]["operators"] == ["dilation.form:naive"]
 
 
 # -- hang, crash, garbage, broken output, resource abuse ------------------------------------------------
@@ -251,6 +269,55 @@ def test_resource_abuse_is_stopped_per_case():
     assert "network" in cases["center_of_mass"]["message"]
 
 
+# -- issue 16's fresh submissions: written in a student's style, without the operators' code ----------------
+
+#: fixture → {model whose cases it loses: the operators that name it there, or () where none should: the
+#: cause is then "not identified", the honest answer for a mistake no operator is}
+FRESH = {
+    "impact_one_step_early": {"bouncing_ball": ("bounce.impact_time:early",)},
+    "quaternion_left": {"rigid_body_3d": ("orient.product:swapped",)},
+    "euler_in_place": {"rigid_body_3d": ("euler.update:in_place",)},
+    "thrusters_after_step": {"rigid_body_2d": ("hover.switch_time:late",)},
+    "stopwatch_dt_seconds": {"stopwatch": ("unit:frame_dt_us:us->s",)},
+    "light_clock_extra_tick": {"light_clock": ("clock.ticks:late",)},
+    "box_cyclic": {"inertia": ("order:box:inertia_diagonal:120",)},
+    "torque_about_centroid": {"newton": ("newton.torque_origin:centroid",)},
+    # the bounce before the move records each impact a step late: the rubric cannot tell the two apart
+    "collide_then_step": {"bouncing_ball": ("bounce.impact_time:late", "bounce.order:before_move")},
+    "mass_inertia_exchanged": {"rigid_body_2d": ("exchanged:mass:inertia",)},
+    "rotate_sum_once": {},  # not flawed: R(Ω) is linear, turning the sum is turning each
+    "angle_trapezoid": {"rigid_body_2d": ("hover.update:trapezoid_angle",)},
+    "speed_of_light_3e8": {"time_dilation": ("time.c:rounded",), "light_clock": ("time.c:rounded",)},
+    "net_force_last_only": {"newton": ("newton.forces:last",)},
+    "explosion_one_velocity": {"particle_system": ("system.velocities:first",)},
+    "velocity_sample_before_update": {"particle": ("lagged:velocity",)},
+    "apex_in_cm": {"bouncing_ball": ("unit:apex_heights:m->cm",)},
+    "euler_wrong_moment": {"rigid_body_3d": ("euler.inverse:021",)},
+    "elapsed_summed_from_dts": {"stopwatch": ()},
+    "ring_izz_as_disc": {"inertia": ()},
+    "gamma_minus_one": {"time_dilation": ()},
+}
+
+
+@pytest.mark.parametrize("fixture", sorted(FRESH))
+def test_fresh_flaws_are_caught_and_named_or_told_not_identified_never_misnamed(fixture):
+    """Submissions written in a student's style, each one mistake, without the operators' code (issue 16): each
+    loses points in the models its mistake is in and only there, and each lost case is named by the operators
+    that are its mistake or says plainly that the cause was not identified: never another operator."""
+    expected = FRESH[fixture]
+    report = graded(f"tests/fixtures/flawed/{fixture}")
+    lost = [c for c in report["cases"] if c["score"] < c["max_score"] - TOL]
+    assert {c["model"] for c in lost} == set(expected)
+    for c in lost:
+        m, operators = c["mistake"], expected[c["model"]]
+        if operators:
+            assert m["identified"] and tuple(m["operators"]) == operators, (c["name"], m)
+        else:
+            assert not m["identified"] and m["message"].startswith("the cause was not identified"), (c["name"], m)
+    if not expected:
+        assert all(c["mistake"] is None for c in report["cases"])
+
+
 def test_every_fixture_is_covered_here():
     from test_grading_support import FLAWED
 
@@ -261,7 +328,7 @@ def test_every_fixture_is_covered_here():
         "torque_of_world_force"}
     assert names == {"explicit_euler", "wrong_inertia", "drag_sign", "stopwatch_paused", "stopwatch_slice",
                      "naive_dilation", "hang", "crash", "garbage.sh", "bad_output", "resource_abuse",
-                     *named_in_feedback}
+                     *named_in_feedback, *FRESH}
 
 
 def test_scenario_models_are_what_the_expectations_assume():

@@ -56,7 +56,8 @@ def test_the_signature_names_the_scheme_that_made_a_free_fall(scheme, name):
     sig = signature.analyse("free fall", KEYS, err, predictions(req), err_half,
                             theory.roundoff(req.steps, 10.0))
     assert sig.best == scheme
-    assert f"has the sign and {'size' if scheme == 'semi_implicit_euler' else 'order'} of {name}" in sig.message
+    assert (f"has the sign and size of {name}" if scheme == "semi_implicit_euler"
+            else f"has the sign and size of the error {name}") in sig.message
     assert sig.ratio == pytest.approx(1.0, abs=1e-6)  # constant acceleration: the leading term is exact
     assert sig.order == pytest.approx(1.0, abs=1e-6)
     if scheme == "explicit_euler":
@@ -74,7 +75,7 @@ def test_an_exact_trajectory_is_called_exact_and_a_wrong_model_matches_nothing()
     wrong = {"position": exact["position"] * 1.1, "velocity": exact["velocity"] * 1.1}  # 10 % too much of all
     sig = signature.analyse("free fall", KEYS, signature.error_series(wrong, truth, KEYS),
                             predictions(req), None, theory.roundoff(req.steps, 10.0))
-    assert sig.best is None and "matches none of" in sig.message
+    assert sig.best is None and "is not the first-order error of" in sig.message and "closest" not in sig.message
 
 
 def test_the_predictions_are_theory_leading_error():
@@ -115,7 +116,7 @@ def test_the_feedback_page_acts_and_keeps_hidden_parameters_hidden():
     plan = default_plan()
     report = grade_submission(str(FLAWED / "explicit_euler"), "explicit_euler", plan, html=True)
     page = report["html"]
-    assert "has the sign and order of explicit Euler" in page
+    assert "has the sign and size of the error explicit Euler" in page
     assert "<svg" in page and "pbm run free_fall --engine" in page
     hidden = [c for c in plan.cases if c.spec.hidden]
     assert all(c.spec.name in page for c in hidden)

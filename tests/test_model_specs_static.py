@@ -3,12 +3,13 @@ light_clock.py, stopwatch.py).
 
 1. Each spec is fit to register, and its catalog scenarios fit it (keys, units, ranges, contract).
 2. Metrics, the hard-case kind, the report's naive-dilation rows (against mpmath and the reference's
-   formula as written), the stopwatch mistake's float replay (against the reference's) and the output
+   formula as written), the stopwatch truth's float replay (against the reference's) and the output
    contract are checked on their own terms.  (That each truth was ported bit for bit from the old
    comparisons.truths tables was shown while they existed, commit c53d4e2; with them gone, 3 checks
    every truth's values independently.)
 3. Each truth is checked against an independent computation on random valid inputs (hypothesis).
-4. Each classic mistake shows: its values differ visibly from the truth on a catalog scenario.
+(That each mistake operator shows on the default rubric and is named by itself alone is
+tests/test_grading_operators.py's.)
 
 Requests are built straight from the scenario files (tomllib), not through pbm.scenario.
 """
@@ -183,7 +184,7 @@ def test_metric_values_on_known_errors():
     assert got["dilation_ulps"] == 1.0 and got["dilation_rel_error"] == math.ulp(want) / want
     assert got["dilation_excess_rel_error"] == pytest.approx(1e-12, rel=1e-3)
     lc = SPECS["light_clock"]
-    assert [m.name for m in lc.metrics] == ["dilation_rel_error", "dilation_ulps"]  # its truth has no excess
+    assert "dilation_excess_rel_error" not in [m.name for m in lc.metrics]  # its truth has no excess
     spec, req = SPECS["inertia"], request_of("inertia_box")
     tr = spec.truth("inertia_formula", req)
     off = list(tr.values["inertia_diagonal"])
@@ -200,7 +201,8 @@ def test_metric_values_on_known_errors():
     spec, req = SPECS["newton"], request_of("newton_second_law")
     tr = spec.truth("newton", req)
     bent = {**tr.values, "torque": [t + 0.25 for t in tr.values["torque"]]}
-    assert spec.compute_metrics(req, bent, None, tr)["newton_error_max"] == 0.25
+    errors = spec.compute_metrics(req, bent, None, tr)
+    assert errors["torque_error"] == 0.25 and errors["net_force_error"] == 0.0  # each answer scored on its own
     spec, req = SPECS["center_of_mass"], request_of("center_of_mass")
     tr = spec.truth("center_of_mass", req)
     moved = {**tr.values, "center_of_mass": [c + d for c, d in zip(tr.values["center_of_mass"], (0.3, 0.4, 0.0))]}
@@ -208,8 +210,7 @@ def test_metric_values_on_known_errors():
 
 
 def test_stopwatch_float_replay_is_the_reference_replay_on_random_scripts():
-    """The spec's float replay (its mistakes are built on it) is reference_impl.stopwatch.replay bit for bit,
-    on any script."""
+    """The spec's float replay is reference_impl.stopwatch.replay bit for bit, on any script."""
     from reference_impl.stopwatch import replay
 
     rng = np.random.default_rng(7)
@@ -432,8 +433,9 @@ def test_newton_truth_against_numpy(data):
               "linear_momentum": params["mass"] * np.asarray(params["velocity"]),
               "torque": np.cross(r, f).sum(axis=0), "angular_momentum": np.cross(xs, ms[:, None] * vs).sum(axis=0)}
     answer = {k: v.tolist() for k, v in answer.items()}
-    err = spec.compute_metrics(req, answer, None, tr)["newton_error_max"]
-    assert err <= tr.tolerances["newton_error_max"].bound
+    errors = spec.compute_metrics(req, answer, None, tr)
+    for key in answer:
+        assert errors[f"{key}_error"] <= tr.tolerances[f"{key}_error"].bound, key
     # τ = r × f is perpendicular to each r when there is one force
     if nf == 1:
         assert abs(np.dot(tr.values["torque"], r[0])) <= 1e-9 * (1 + np.abs(r).max() ** 2 * np.abs(f).max())
@@ -529,35 +531,3 @@ def test_stopwatch_truth_against_counting_ticks(script):
     assert all(errs[m] <= tr.tolerances[m].bound for m in errs), errs
     for key in ("frame_dt_us", "total_elapsed_us"):
         check_output(key, tr.values[key], spec.values[key], spec.sizes(req))
-
-
-# -- 4. each mistake shows ------------------------------------------------------------------------------------
-
-def _differs(got: dict[str, Any], want: dict[str, Any]) -> bool:
-    """Some key differs by more than 1e-9 relative (grading's round-off match, key by key)."""
-    for key, g in got.items():
-        a, b = np.asarray(g, dtype=float), np.asarray(want[key], dtype=float)
-        if a.shape != b.shape:
-            return True
-        scale = float(np.max(np.abs(b))) if b.size else 0.0
-        if np.any(np.abs(a - b) > 1e-9 * np.maximum(np.abs(a), np.abs(b)) + 1e-12 * scale):
-            return True
-    return False
-
-
-@pytest.mark.parametrize("model", sorted(SPECS))
-def test_every_mistake_differs_from_the_truth_on_a_catalog_scenario(model):
-    spec = SPECS[model]
-    for mistake in spec.mistakes:
-        shown_on = []
-        for req in requests_of(model):
-            vals = mistake.values(req)
-            if not vals:
-                continue  # this mistake is about another shape
-            truth = spec.truth(next(iter(spec.truths)), req)
-            assert set(vals) <= set(spec.values)
-            for key, v in vals.items():
-                check_output(key, v, spec.values[key], spec.sizes(req))
-            if _differs(vals, truth.values):
-                shown_on.append(req.scenario)
-        assert shown_on, f"{model}: mistake {mistake.name} shows on none of the catalog scenarios"

@@ -514,11 +514,12 @@ def test_newton_bound_holds_for_double_arithmetic_in_any_order_and_is_tight():
              "particle_velocities": [vec() for _ in range(n)]}
         req = catalog.get("newton_second_law").request(overrides=p)
         tr = compute_truth("newton", req)
-        bound = tr.tolerances["newton_error_max"].bound
         got = _newton_in_double(p, rng)
-        err = max(abs(g - w) for key in tr.values for g, w in zip(got[key], tr.values[key]))
-        assert err <= bound, (err, bound, p)
-        worst = max(worst, err / bound)
+        for key in tr.values:  # each answer against its own bound
+            bound = tr.tolerances[f"{key}_error"].bound
+            err = max(abs(g - w) for g, w in zip(got[key], tr.values[key]))
+            assert err <= bound, (key, err, bound, p)
+            worst = max(worst, err / bound)
     assert worst > 1e-3  # the bound is within three decades of what double arithmetic really does
 
 
