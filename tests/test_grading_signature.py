@@ -120,7 +120,8 @@ def test_the_feedback_page_acts_and_keeps_hidden_parameters_hidden():
     assert "<svg" in page and "pbm run free_fall --engine" in page
     hidden = [c for c in plan.cases if c.spec.hidden]
     assert all(c.spec.name in page for c in hidden)
-    visible_settings = {(k, json.dumps(v)) for c in plan.cases if not c.spec.hidden for k, v in c.spec.set.items()}
+    # what a visible case shows (its inputs are on the page): every parameter of its request
+    visible_settings = {(k, json.dumps(v)) for c in plan.cases if not c.spec.hidden for k, v in c.request.params.items()}
     secret = [(k, json.dumps(v)) for c in hidden for k, v in c.spec.set.items()
               if (k, json.dumps(v)) not in visible_settings]
     assert len(secret) > 10
