@@ -128,6 +128,7 @@ def test_the_feedback_page_acts_and_keeps_hidden_parameters_hidden():
     flat = page.replace(" ", "")
     for key, value in secret:
         assert f"{key}={value}".replace(" ", "") not in flat
-    assert "0.0005" not in page  # the hidden dt variants
+    hidden_part = page[page.index("<h2>Hidden cases</h2>"):]
+    assert "0.0005" not in hidden_part and "5e-04" not in hidden_part  # the hidden dt variants
     plain = render({**report, "cases": [{k: v for k, v in c.items() if k != "_plot"} for c in report["cases"]]}, plan)
     assert "<svg" not in plain  # the plots come from the trajectories, which reports do not keep
