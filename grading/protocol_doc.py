@@ -62,10 +62,17 @@ def block(spec: ModelSpec) -> str:
             f"Response (stdout), as the reference implementation answers it:\n\n```json\n{dumps(resp)}\n```\n")
 
 
+def _informational(spec: ModelSpec) -> str:
+    """The outputs no check grades, each with why (:attr:`pbm.model.ModelSpec.informational`)."""
+    if not spec.informational:
+        return ""
+    return "\nNot graded: " + "; ".join(f"`{k}` ({why})" for k, why in spec.informational.items()) + ".\n"
+
+
 def section(kind: str) -> str:
     specs = list(registry.models().values())
     if kind == "models":
-        return "\n".join(spec.doc.rstrip() + "\n" for spec in specs if spec.doc)
+        return "\n".join(spec.doc.rstrip() + "\n" + _informational(spec) for spec in specs if spec.doc)
     return "\n".join(block(spec) for spec in specs if spec.example is not None)
 
 

@@ -57,7 +57,10 @@ def accuracy(case: PlannedCase, result: Result, multiple: float) -> tuple[float,
     lines = []
     factor = case.spec.tolerance_factor
     multiple = case.spec.partial_credit_multiple or multiple
-    for c in rec.get("checks", []):
+    # the truth's checks, and those only the lecture's own scheme meets (graded here, not in the report)
+    lecture = [{"metric": name, "value": (rec.get("metrics") or {}).get(name, math.nan), "bound": tol.bound,
+                "why": tol.why} for name, tol in case.truth.lecture_tolerances.items()]
+    for c in [*rec.get("checks", []), *lecture]:
         v, b = _as_float(c["value"]), _as_float(c["bound"]) * factor
         why = c["why"] if factor == 1.0 else f"{c['why']}; × {factor:g} (the rubric's tolerance_factor)"
         lines.append({"metric": c["metric"], "value": v if math.isfinite(v) else None, "bound": b,

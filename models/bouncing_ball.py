@@ -133,13 +133,14 @@ def bounce_truth(req: Request) -> Truth:
     steps_times, ambiguous = lecture_impacts(p, dt, req.steps, int(p["n_apex"]))
     return Truth(
         values={"apex_heights": listed, "impact_times": impacts, "lecture_impact_times": steps_times},
-        tolerances={
+        lecture_tolerances={
             "impact_step_error_max": Tolerance(
                 (1.5 if any(ambiguous) else 0.5) * dt,
                 "the lecture's scheme records each impact at the step after its discrete flight crosses y = 0"
                 " (found exactly: between impacts y_j = y₀ + dt·(j·v₀ + g·dt·j(j+1)/2)), so an impact time is"
                 " that step's k·dt: any other step is ≥ dt off" + (
-                    "; one step either side where rounding could move the crossing" if any(ambiguous) else "")),
+                    "; one step either side where rounding could move the crossing" if any(ambiguous) else ""))},
+        tolerances={
             "apex_height_error_max": Tolerance(
                 2 * len(listed) * reach * dt,
                 "≤ 2k·(v₁ + g·dt)·dt after k bounces: a first-order contact finds the impact up to one step late,"

@@ -448,9 +448,12 @@ params: `inertia_diagonal` (principal moments I₁, I₂, I₃, kg·m², compute
 `omega0` (body frame, rad/s), and `mass`, `size` (the box they come from).
 
 Each step: `ω ← ω + dt·I⁻¹(−ω × Iω)` (Euler's equations without torque, body frame), then turn the
-orientation by the **new** ω over dt (e.g. the quaternion `q ← q ⊗ (cos(θ/2), sin(θ/2)·ω/|ω|)` with
-`θ = |ω|·dt`, renormalised; start from the identity). Only ω is compared with the lecture's scheme; the
-orientation may be integrated any reasonable way.
+orientation by the **new** ω over dt: by the rotation of angle `θ = |ω|·dt` about ω, e.g. the quaternion
+`q ← q ⊗ (cos(θ/2), sin(θ/2)·ω/|ω|)`, renormalised (start from the identity; ω is in the body frame, so the
+step multiplies on the right). ω and the orientation are compared with the lecture's scheme; the
+orientation as a rotation (q and −q are the same), so any exact form of that rotation (a matrix exponential,
+Rodrigues' formula) is the lecture's to round-off. The world angular momentum R·I·ω and the kinetic energy are
+checked too.
 
 values: `final_angular_velocity` (body frame), `final_quaternion` ((w, x, y, z), w ≥ 0) ·
 trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).

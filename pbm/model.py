@@ -102,7 +102,9 @@ class Truth:
 
     ``sample_bounds`` (series key → one bound per sample time) bounds the lecture scheme's error at each
     sample where that error grows with t, so each sample is judged against its own time's bound (where a
-    series first goes wrong); the scalar ``tolerances`` alone score.
+    series first goes wrong); the scalar ``tolerances`` alone score.  ``lecture_tolerances`` bound what only the
+    lecture's own scheme meets (the step at which it records each impact): grading scores them, as the
+    protocol asks for that scheme; the report's engines, which use others, are not judged by them.
     """
 
     values: dict[str, Any]
@@ -110,6 +112,7 @@ class Truth:
     tolerances: dict[str, Tolerance] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     sample_bounds: dict[str, np.ndarray] = field(default_factory=dict)
+    lecture_tolerances: dict[str, Tolerance] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

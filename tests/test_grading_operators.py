@@ -209,3 +209,16 @@ def test_every_model_of_the_catalog_is_in_the_default_rubric_with_a_hidden_varia
         cases = [c for c in plan.cases if c.model == model]
         assert cases, model
         assert any(c.spec.hidden for c in cases), f"{model} has no hidden variant"
+
+
+def test_the_operators_of_docs_grading_md_are_current():
+    """docs/grading.md lists each model's operators and what the feedback says for each, and the default
+    rubric's size, as the specs and the rubric give them (python -m grading.operators_doc --write …)."""
+    from pathlib import Path
+
+    from grading import operators_doc
+
+    path = Path(__file__).resolve().parent.parent / "docs" / "grading.md"
+    text = path.read_text(encoding="utf-8")
+    assert {n for n, _ in operators_doc.BLOCK.findall(text)} == {"operators", "rubric-size"}
+    assert operators_doc.render(text, default_plan()) == text, "run python -m grading.operators_doc --write docs/grading.md"
