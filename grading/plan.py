@@ -12,6 +12,7 @@ sent to every worker.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -44,7 +45,7 @@ class PlannedCase:
     half_truth: Truth | None = None
     predictions: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     #: mutant key ("operator@scheme") → its answer, where it differs from that scheme's answer
-    mutants: dict[str, dict[str, Any]] = field(default_factory=dict)
+    mutants: "Mutants" = field(default_factory=lambda: Mutants())
     public: dict[str, Any] = field(default_factory=dict)  # the scenario's published scalar and vector params
 
     @property
@@ -56,10 +57,15 @@ class PlannedCase:
         return self.spec.points + (self.spec.fidelity_points or 0.0)
 
     def answer_of(self, mutant: str) -> dict[str, Any]:
-        """What ``mutant`` answers here: its own answer, or its scheme's where the mistake does not show."""
-        if mutant in self.mutants:
-            return self.mutants[mutant]
-        return self.references[mutant.rpartition("@")[2]]
+        """What ``mutant`` answers here: its scheme's answer with the entries the mistake changes (all of it
+        where the mistake does not show here)."""
+        ref = self.references[mutant.rpartition("@")[2]]
+        if mutant not in self.mutants:
+            return ref
+        own = self.mutants[mutant]
+        traj = None if own["trajectory"] is None and ref["trajectory"] is None else {
+            **(ref["trajectory"] or {}), **(own["trajectory"] or {})}
+        return {"values": {**ref["values"], **own["values"]}, "trajectory": traj}
 
 
 @dataclass(frozen=True)
@@ -92,6 +98,121 @@ class Plan:
 
 def _answer(result: Any) -> dict[str, Any]:
     return {"values": to_jsonable(result.values), "trajectory": to_jsonable(result.trajectory)}
+
+
+def _equal(a: Any, b: Any) -> bool:
+    try:
+        return bool(np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float)))
+    except (TypeError, ValueError):
+        return a == b
+
+
+class Mutants:
+    """A case's mutant answers (mutant key → {"values", "trajectory"}), their numbers packed into one float64
+    buffer: the plan goes to every worker with every submission, and one array pickles as its bytes where a
+    thousand answers of lists (or of small arrays) pickle object by object, tens of times slower."""
+
+    def __init__(self) -> None:
+        self._chunks: list[np.ndarray] = []
+        self._data = np.zeros(0)
+        self._layout: dict[str, tuple] = {}  # key → ((section, name, offset, shape) | (section, name, None, value))
+        self._size = 0
+        self._cache: dict[str, dict[str, Any]] = {}
+        self.token = (os.getpid(), id(self))
+        _SHARED[self.token] = self  # before any pool forks its workers (see _reduce_for_pool)
+
+    def add(self, key: str, answer: dict[str, Any], like: dict[str, Any]) -> None:
+        """Keep ``answer`` under ``key``: only its entries that are not exactly those of ``like`` (the scheme's
+        own answer, which fills the rest back in: :meth:`PlannedCase.answer_of`)."""
+        entries = []
+        for section in ("values", "trajectory"):
+            same = like.get(section) or {}
+            for name, x in (answer[section] or {}).items():
+                if name in same and _equal(x, same[name]):
+                    continue
+                try:
+                    a = np.asarray(x, dtype=float)
+                except (TypeError, ValueError):
+                    a = None
+                if a is None or a.ndim == 0 and not isinstance(x, (int, float)):
+                    entries.append((section, name, None, x))
+                    continue
+                entries.append((section, name, self._size, a.shape))
+                self._chunks.append(a.ravel())
+                self._size += a.size
+            if answer[section] is None:
+                entries.append((section, None, None, None))
+        self._layout[key] = tuple(entries)
+
+    def _packed(self) -> np.ndarray:
+        if self._chunks:
+            self._data = np.concatenate([self._data, *self._chunks])
+            self._chunks = []
+        return self._data
+
+    def __contains__(self, key: str) -> bool:
+        return key in self._layout
+
+    def __iter__(self):
+        return iter(self._layout)
+
+    def __len__(self) -> int:
+        return len(self._layout)
+
+    def __getitem__(self, key: str) -> dict[str, Any]:
+        if key not in self._cache:
+            data = self._packed()
+            out: dict[str, Any] = {"values": {}, "trajectory": {}}
+            for section, name, offset, shape in self._layout[key]:
+                if name is None:
+                    out[section] = None
+                elif offset is None:
+                    out[section][name] = shape
+                else:
+                    n = int(np.prod(shape)) if shape else 1
+                    a = data[offset:offset + n].reshape(shape)
+                    out[section][name] = float(a) if shape == () else a
+            self._cache[key] = out
+        return self._cache[key]
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self[key] if key in self else default
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"data": self._packed(), "layout": self._layout}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self._chunks, self._data, self._layout = [], state["data"], state["layout"]
+        self._size, self._cache, self.token = len(self._data), {}, None
+
+
+# A local process pool forks its workers after the plan is built (grading.batch): they already hold every
+# Mutants made before the fork in their copy of this process's memory, so the pool's pickler sends a token
+# instead of the numbers (the plan goes with every submission).  Any other pickling (a spawned or forkserver
+# pool, Dask, a Mutants this process did not make) sends them.
+_SHARED: dict[tuple[int, int], "Mutants"] = {}
+
+
+def _shared(token: tuple[int, int]) -> "Mutants":
+    return _SHARED[token]
+
+
+def _reduce_for_pool(m: "Mutants") -> tuple:
+    import multiprocessing
+
+    forked = multiprocessing.get_start_method(allow_none=True) in (None, "fork")
+    if forked and m.token is not None and m.token[0] == os.getpid():
+        return _shared, (m.token,)
+    return Mutants.__new__, (Mutants,), m.__getstate__()
+
+
+def _register_with_pool_pickler() -> None:
+    from multiprocessing.reduction import ForkingPickler
+
+    ForkingPickler.register(Mutants, _reduce_for_pool)
+
+
+_register_with_pool_pickler()
 
 
 def _case(spec: CaseSpec, engines: dict[str, Implementation]) -> PlannedCase:
@@ -182,9 +303,10 @@ def _mutant_answer(op: mutation.Operator, case: PlannedCase, scheme_impl: Implem
     request = case.request
     ref = case.references[scheme]
     if op.splice is not None:
-        other = case.mutants.get(f"{op.splice[0]}@{scheme}")
-        if other is None or not ref["trajectory"]:
+        key = f"{op.splice[0]}@{scheme}"
+        if key not in case.mutants or not ref["trajectory"]:
             return None
+        other = case.answer_of(key)
         return {"values": ref["values"], "trajectory": {**ref["trajectory"],
                                                        **{k: other["trajectory"][k] for k in op.splice[1]}}}
     if op.site is not None:
@@ -234,7 +356,7 @@ def _mutants(cases: list[PlannedCase], engines: dict[str, Implementation]) -> di
                 for op in ops:
                     answer = _mutant_answer(op, case, impl, scheme.name, seen)
                     if answer is not None and not compare.same(case, answer, case.references[scheme.name]):
-                        case.mutants[f"{op.key}@{scheme.name}"] = answer
+                        case.mutants.add(f"{op.key}@{scheme.name}", answer, case.references[scheme.name])
         causes[model] = _classes(mine, {op.key: op for op in ops})
     return causes
 

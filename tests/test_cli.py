@@ -31,7 +31,8 @@ def test_run_json_is_one_object_with_the_documented_keys(capsys, name):
     rec = json.loads(out)  # exactly one JSON object on stdout
     assert REQUIRED_KEYS <= rec.keys()
     assert {"wall_s", "steps"} <= rec["timing"].keys()
-    assert set(rec["truth"]) <= set(rec["values"]) | {"kinetic_energy_drift", "angular_momentum_drift", "flip_times"}
+    assert set(rec["truth"]) <= set(rec["values"]) | {"kinetic_energy_drift", "angular_momentum_drift", "flip_times",
+                                                      "lecture_impact_times"}
 
 
 def test_run_table_and_set(capsys):

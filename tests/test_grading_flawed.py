@@ -94,6 +94,8 @@ def test_explicit_euler_loses_fidelity_and_only_the_bounce_accuracy_it_earns():
             values = _explicit_bounce(case.request)
             rec = evaluate("bounce", case.request, Result("x", "x", values), case.truth)
             credits = [credit(c["value"], c["bound"], multiple) for c in rec["checks"]]
+            # and the lecture scheme's own check, graded beside the truth's: its impact steps
+            credits += [credit(rec["metrics"][m], tol.bound, multiple) for m, tol in case.truth.lecture_tolerances.items()]
             expected[name] = (case.spec.points * (1 - np.mean(credits)), case.spec.fidelity_points)
     assert_losses(report, expected)
     cases = by_case(report)

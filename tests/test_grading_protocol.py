@@ -151,8 +151,10 @@ def test_protocol_doc_lists_every_output_key():
 
 
 def test_tolerance_factor_and_multiple_scale_the_credit(tmp_path):
-    """A case's tolerance_factor multiplies its bounds: explicit Euler's bounce impacts (just outside the
-    semi-implicit bound) earn full credit once the bound is doubled, and less with a smaller multiple."""
+    """A case's tolerance_factor multiplies its bounds, the lecture scheme's own (the impact steps) with the
+    others: explicit Euler's bounce apexes and impact times (just outside the semi-implicit bounds) earn full
+    credit once the bounds are quadrupled — its impacts, a few steps off the lecture's, still miss — and less
+    with a smaller multiple."""
     from test_grading_support import FLAWED
 
     from grading.plan import build
@@ -174,5 +176,6 @@ def test_tolerance_factor_and_multiple_scale_the_credit(tmp_path):
     assert [ln["bound"] * 4 for ln in lines] == pytest.approx([ln["bound"] for ln in loose_lines])
     assert all("tolerance_factor" in ln["why"] for ln in loose_lines)
     assert p_plain < plain.spec.points  # explicit Euler misses the lecture's bound on an impact time
-    assert p_loose == plain.spec.points
+    assert p_plain < p_loose < plain.spec.points
+    assert all(ln["credit"] == 1.0 for ln in loose_lines if ln["metric"] != "impact_step_error_max")
     assert p_strict < p_plain

@@ -217,7 +217,7 @@ def _record(sc: catalog.Scenario, dt: float | None, ov: dict, T: float | None) -
 #: tolerances that do not hold over their model's documented range yet (not this test's models to fix):
 #: draws on which a tolerance once failed, and why it was wrong (the fixes are in the models' modules)
 FOUND: dict[str, tuple[str, str, str, dict[str, Any]]] = {
-    "newton": ("newton_error_max", ("an absolute 1e-12 ('sums and cross products of O(1) numbers'), but inputs up to"
+    "newton": ("angular_momentum_error", ("an absolute 1e-12 ('sums and cross products of O(1) numbers'), but inputs up to"
                " 100 make τ and H of order 1e5, whose rounding is 1e-11 (the reference was 8.7e-11 off): now"
                " Higham's bound on the terms' sizes"), "newton_second_law",
                {"forces": [[99.123456789, -70.876543211, 53.123456789], [-86.876543211, 64.123456789, -90.876543211],
@@ -275,6 +275,7 @@ def test_the_tolerances_once_found_wrong_hold(model):
     rec = run_case(scenario, "reference", overrides=ov, trajectories=False)
     assert rec["status"] == "ok"
     assert next(c for c in rec["checks"] if c["metric"] == metric)["passed"]
+    assert rec["passed"]  # (newton's five answers are checked one by one now: every one holds)
 
 
 # -- 3. the rigid-body truths against an independent integration ---------------------------------------------
