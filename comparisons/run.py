@@ -71,11 +71,12 @@ def record_for(sc: catalog.Scenario, request: Request, impl_label: str) -> dict[
     }
 
 
-def _result_fields(rec: dict[str, Any], result: Result) -> dict[str, Any]:
-    res = result.to_json()
+def _result_fields(rec: dict[str, Any], result: Result) -> None:
+    """The result's engine, version, settings, notes and timing into the record (its values and trajectory are
+    converted to JSON only where the record keeps them: a trajectory is most of a result)."""
+    res = dataclasses.replace(result, values={}, trajectory=None).to_json()
     rec.update(engine=result.engine, engine_version=result.engine_version, config=res["config"],
                notes=res["notes"], timing=res["timing"])
-    return res
 
 
 def contract_failure(sc: catalog.Scenario, request: Request, result: Result) -> str | None:
@@ -92,15 +93,15 @@ def contract_failure(sc: catalog.Scenario, request: Request, result: Result) -> 
 def complete_record(rec: dict[str, Any], sc: catalog.Scenario, request: Request, result: Result,
                     truth: Truth | None = None, trajectories: bool = True) -> dict[str, Any]:
     """Fill a record from an implementation's result: check its contract, evaluate it against the truth."""
-    res = _result_fields(rec, result)
+    _result_fields(rec, result)
     why = contract_failure(sc, request, result)
     if why is not None:
-        rec.update(status="failed", reason=why, values=res["values"])
+        rec.update(status="failed", reason=why, values=to_jsonable(result.values))
         return rec
     rec.update(evaluate(sc.truth, request, result, truth))
     rec["status"] = "ok"
     if trajectories and result.trajectory:
-        rec["trajectory"] = res["trajectory"]
+        rec["trajectory"] = to_jsonable(result.trajectory)
     return rec
 
 
