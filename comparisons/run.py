@@ -257,7 +257,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         return rec
     except PbmError:
         raise
-    except Exception as exc:  # noqa: BLE001 - an engine's own failure is a finding, not a crash of the harness
+    except Exception as exc:
         rec.update(status="failed", reason=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(limit=4))
         return rec
     if job.get("survival_only"):
@@ -272,7 +272,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         truth = cached_truth(sc.truth, request, job.get("truth_cache"))
     except PbmError:
         raise
-    except Exception as exc:  # noqa: BLE001 - a truth that cannot be computed is reported, not raised
+    except Exception as exc:
         rec.update(status="error", reason=f"truth {sc.truth} failed: {type(exc).__name__}: {exc}")
         return rec
     phases["truth_s"] = time.perf_counter() - t0
@@ -296,7 +296,7 @@ def run_job(job: dict[str, Any]) -> dict[str, Any]:
         while len(walls) < int(job.get("repeats", 1)) and sum(walls) < budget:
             try:
                 walls.append(float(run_once().wall_s))
-            except Exception:  # noqa: BLE001 - a failing repeat does not undo the measured run
+            except Exception:
                 break
         rec["cost"] = min(walls) / request.duration if min(walls) > 0 else math.nan
     rec["timing_runs"] = walls

@@ -45,7 +45,7 @@ class PlannedCase:
     half_truth: Truth | None = None
     predictions: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     #: mutant key ("operator@scheme") → its answer, where it differs from that scheme's answer
-    mutants: "Mutants" = field(default_factory=lambda: Mutants())
+    mutants: Mutants = field(default_factory=lambda: Mutants())
     public: dict[str, Any] = field(default_factory=dict)  # the scenario's published scalar and vector params
 
     @property
@@ -190,14 +190,14 @@ class Mutants:
 # Mutants made before the fork in their copy of this process's memory, so the pool's pickler sends a token
 # instead of the numbers (the plan goes with every submission).  Any other pickling (a spawned or forkserver
 # pool, Dask, a Mutants this process did not make) sends them.
-_SHARED: dict[tuple[int, int], "Mutants"] = {}
+_SHARED: dict[tuple[int, int], Mutants] = {}
 
 
-def _shared(token: tuple[int, int]) -> "Mutants":
+def _shared(token: tuple[int, int]) -> Mutants:
     return _SHARED[token]
 
 
-def _reduce_for_pool(m: "Mutants") -> tuple:
+def _reduce_for_pool(m: Mutants) -> tuple:
     import multiprocessing
 
     forked = multiprocessing.get_start_method(allow_none=True) in (None, "fork")

@@ -271,8 +271,8 @@ class BouncingBall(ModelSpec):
         mutation.index("bounce.impact_time", "each impact time", "the impact found in step k is at t = k·dt (the"
                        " time after the step)"),
         mutation.choice("bounce.order", "the bounce's place in the step", "each step: move (v, then x), then the"
-                        " bounce", ("before_move", "with the bounce handled at the start of each step, before the"
-                                                   " move (so each impact is found a step later)")),
+                        " bounce", ("before_move", ("with the bounce handled at the start of each step, before the"
+                                                   " move (so each impact is found a step later)"))),
         mutation.choice("bounce.apex", "the apex height", "the apex is the highest y since the last impact",
                         ("turn", "with each apex taken as the height at the step where vy turns")),
         *RUN_SITES,

@@ -102,12 +102,12 @@ SITES = (
                     ("no_offset", "with the caps' moments about their own centre (no parallel-axis term)")),
     mutation.choice("inertia.disc", "the disc's moments", "I_zz = ½·m·r², I_xx = I_yy = ¼·m·r²",
                     ("ring", "with the thin ring's moments (m·r², ½·m·r²)"),
-                    ("in_plane_zero", "with the moments about the axes in its plane 0 (they are I_zz/2: the"
-                                      " perpendicular-axis theorem)")),
+                    ("in_plane_zero", ("with the moments about the axes in its plane 0 (they are I_zz/2: the"
+                                      " perpendicular-axis theorem)"))),
     mutation.choice("inertia.ring", "the ring's moments", "I_zz = m·r², I_xx = I_yy = ½·m·r²",
                     ("disc", "with the disc's moments (½·m·r², ¼·m·r²)"),
-                    ("in_plane_zero", "with the moments about the axes in its plane 0 (they are I_zz/2: the"
-                                      " perpendicular-axis theorem)")),
+                    ("in_plane_zero", ("with the moments about the axes in its plane 0 (they are I_zz/2: the"
+                                      " perpendicular-axis theorem)"))),
     mutation.choice("inertia.rectangle", "the rectangle's moments", "I_xx = m·b²/12, I_yy = m·a²/12,"
                     " I_zz = m(a² + b²)/12 for sides a along x, b along y",
                     ("in_plane_zero", "with the moments about the axes in its plane 0 (I_xx = ∫y² dm, I_yy = ∫x² dm)")),

@@ -88,16 +88,16 @@ class LightClock(ModelSpec):
                         ("rounded", "with c = 3·10⁸ m/s, rounded")),
         mutation.choice("clock.vertical", "the photon's vertical speed", "in the Earth frame the photon moves at"
                         " (v, ±u) with u = √(c² − v²), so that its speed is c",
-                        ("c", "with the photon going up and down at c in the Earth frame too (then it is faster"
-                              " than light)")),
+                        ("c", ("with the photon going up and down at c in the Earth frame too (then it is faster"
+                              " than light)"))),
         mutation.factor("clock.proper", "the 2 of Δt = 2L/c", "Δt = 2L/c: up and down, one tick", 2.0),
         mutation.index("clock.ticks", "the number of round trips traced", "trace `ticks` round trips, then Δt_e ="
                        " their time / ticks", early="one short", late="one too many"),
         mutation.choice("clock.period", "the tick", "Δt_e = the time of one round trip (two legs)",
                         ("per_leg", "with the period of one leg (mirror to mirror) instead of a round trip")),
         mutation.choice("clock.mirror", "the mirror's position", "at each reflection the mirror is at x = v·t, the"
-                        " time of the reflection", ("start", "with the mirror taken where it was when the leg"
-                                                             " began")),
+                        " time of the reflection", ("start", ("with the mirror taken where it was when the leg"
+                                                             " began"))),
     )
     primary = None
     engine_note = "not a physics-engine model: the light clock is special-relativistic geometry"

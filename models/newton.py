@@ -117,16 +117,16 @@ class Newton(ModelSpec):
                         ("last", "with only the last force's torque (the sum overwritten instead of added to)"),
                         ("of_sums", "with (Σ rᵢ) × (Σ fᵢ) in place of Σ rᵢ × fᵢ")),
         mutation.choice("newton.momentum_sum", "the sum of the angular momenta", "H = Σ rᵢ × mᵢ·vᵢ over every"
-                        " particle", ("last", "with only the last particle's (the sum overwritten instead of added"
-                                              " to)")),
+                        " particle", ("last", ("with only the last particle's (the sum overwritten instead of added"
+                                              " to)"))),
         mutation.choice("newton.acceleration", "the acceleration", "a = f_net / m",
                         ("times", "with f_net·m in place of f_net / m")),
         mutation.choice("newton.linear", "the linear momentum", "G = m·v", ("dropped", "without the mass (G = v)")),
         mutation.order("newton.torque", "the cross product r × f", "τ = Σ rᵢ × fᵢ (r is where the force acts)"),
         mutation.order("newton.momentum", "the cross product r × m·v", "H = Σ rᵢ × mᵢ·vᵢ"),
         mutation.choice("newton.torque_origin", "the moment arms of τ", "τ = Σ rᵢ × fᵢ with rᵢ the application points"
-                        " as given (from the centre of mass)", ("centroid", "with each rᵢ measured from the centre of"
-                                                                            " the application points")),
+                        " as given (from the centre of mass)", ("centroid", ("with each rᵢ measured from the centre of"
+                                                                            " the application points"))),
         mutation.choice("newton.momentum_origin", "the positions of H", "H = Σ rᵢ × mᵢ·vᵢ about the origin",
                         ("centre_of_mass", "with each rᵢ measured from the particles' centre of mass")),
         mutation.choice("newton.momentum_mass", "the masses of H", "H = Σ rᵢ × mᵢ·vᵢ",

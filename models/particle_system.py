@@ -24,7 +24,17 @@ from pbm.model import (
 )
 from pbm.protocol import Request
 
-from .common import EULER_SITES, GRAVITY, GRAVITY_WRITTEN, KINEMATIC_SITES, START, START_WRITTEN, arr, final_error, nonnegative
+from .common import (
+    EULER_SITES,
+    GRAVITY,
+    GRAVITY_WRITTEN,
+    KINEMATIC_SITES,
+    START,
+    START_WRITTEN,
+    arr,
+    final_error,
+    nonnegative,
+)
 
 VEC3 = (3,)
 
@@ -118,8 +128,8 @@ class ParticleSystem(ModelSpec):
                              ("sum", "with the particles' positions and velocities summed instead of averaged"),
                              ("n_minus_1", "with the sums divided by n − 1 instead of n")),
              mutation.choice("system.velocities", "the particles' velocities", "particle i starts with its own"
-                             " initial_velocities[i]", ("first", "with every particle given the first particle's"
-                                                                 " initial velocity")))
+                             " initial_velocities[i]", ("first", ("with every particle given the first particle's"
+                                                                 " initial velocity"))))
     constants = {**GRAVITY, "x0": START["x0"]}
     constants_written = (*GRAVITY_WRITTEN, START_WRITTEN[0])
     example = DocExample("particle_explosion", 1e-3, 2e-3, {"n": 2})

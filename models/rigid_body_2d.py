@@ -444,11 +444,11 @@ SITES = (
                     ("inverse", "with the thrusters' forces turned the other way, by R(−Ω)")),
     mutation.order("hover.torque", "the cross product r × f", "τ = Σ (r × f)_z = Σ (r_x·f_y − r_y·f_x)"),
     mutation.choice("hover.torque_sign", "the thrusters' torques", "τ = Σ (r × f)_z, each with its sign (a thruster"
-                    " on the left turns the craft the other way)", ("magnitude", "with each torque taken as |r × f|"
-                                                                                 " (its sign lost)")),
+                    " on the left turns the craft the other way)", ("magnitude", ("with each torque taken as |r × f|"
+                                                                                 " (its sign lost)"))),
     mutation.choice("hover.torque_frame", "the torque's frame", "τ = Σ (r × f)_z with r and f both in the body frame",
-                    ("world", "with each torque taken from the force already turned into the world frame"
-                              " (r × R(Ω)·f)")),
+                    ("world", ("with each torque taken from the force already turned into the world frame"
+                              " (r × R(Ω)·f)"))),
     mutation.term("hover.applied", "the applied torque", "τ = applied_torque + Σ (r × f)_z", ops=("sign", "dropped")),
     mutation.choice("hover.schedule", "the schedule's bounds", "a segment fires while start ≤ t < end",
                     ("end_included", "with a segment also firing at its end (start ≤ t ≤ end)"),
@@ -463,8 +463,8 @@ SITES = (
                     ("explicit_angle", "with Ω moved by the angular velocity from before the step"),
                     ("trapezoid", "with x and Ω moved by the mean of the velocities before and after the step"),
                     ("trapezoid_x", "with x moved by the mean of the velocities before and after the step"),
-                    ("trapezoid_angle", "with Ω moved by the mean of the angular velocities before and after the"
-                                        " step")),
+                    ("trapezoid_angle", ("with Ω moved by the mean of the angular velocities before and after the"
+                                        " step"))),
     mutation.choice("hover.inertia", "the moment of inertia", "ω ← ω + (dt/I)·τ",
                     ("mass", "with the mass m in place of the moment of inertia I")),
     *RUN_SITES,
@@ -473,7 +473,7 @@ SITES = (
 
 def _wrapped(_params: dict, values: dict, trajectory: dict | None) -> tuple[dict, dict | None]:
     """The angle reported in (−π, π] (a program that wraps Ω)."""
-    wrap = lambda a: float(math.remainder(a, 2 * math.pi))  # noqa: E731
+    wrap = lambda a: float(math.remainder(a, 2 * math.pi))
     v = {**values, "final_angle": wrap(values["final_angle"])}
     t = None if trajectory is None else {**trajectory, "angle": [wrap(a) for a in trajectory["angle"]]}
     return v, t

@@ -339,8 +339,8 @@ SITES = (
                     *((order, "with α₁, α₂, α₃ divided by " + ", ".join(f"I{'₁₂₃'[int(i)]}" for i in order)
                        + " (the moments mixed up)") for order in ("021", "102", "120", "201", "210"))),
     mutation.choice("euler.update", "the update of ω", "ω ← ω + dt·α with α from the ω before the step, all three"
-                    " components together", ("in_place", "with ω₁, ω₂, ω₃ updated one after another in place, each"
-                                             " from the components already updated")),
+                    " components together", ("in_place", ("with ω₁, ω₂, ω₃ updated one after another in place, each"
+                                             " from the components already updated"))),
     mutation.order("orient.product", "the orientation product", "q ← q ⊗ Δq (R ← R·exp([ω·dt]×)): ω is in the"
                    " body frame, so Δq multiplies on the right"),
     mutation.choice("orient.velocity", "the ω that turns the orientation", "turn the orientation by the new ω,"
@@ -348,8 +348,8 @@ SITES = (
     mutation.term("orient.angle", "the rotation angle |ω|·dt of each step",
                   "Δq = (cos(θ/2), sin(θ/2)·ω/|ω|) with θ = |ω|·dt", ops=("doubled", "halved")),
     mutation.choice("orient.integrator", "the orientation step", "turn by the rotation itself, Δq = (cos(θ/2),"
-                    " sin(θ/2)·ω/|ω|), θ = |ω|·dt", ("first_order", "with the orientation stepped by q ← q + ½·dt·q ⊗ (0,"
-                                                     " ω), normalised (a first-order step of the rotation)")),
+                    " sin(θ/2)·ω/|ω|), θ = |ω|·dt", ("first_order", ("with the orientation stepped by q ← q + ½·dt·q ⊗ (0,"
+                                                     " ω), normalised (a first-order step of the rotation)"))),
     *RUN_SITES,
 )
 

@@ -115,16 +115,16 @@ class Stopwatch(ModelSpec):
                         " checkAndComputeDT is 0 while paused, and resume() moves the start and the last check"
                         " forward by the pause",
                         ("ignored", "with paused time counted (pause() and resume() changing nothing)"),
-                        ("not_moved", "with resume() not moving the start and the last check forward (the pause"
-                                      " comes back in the next frame's dt and in the elapsed time)"),
-                        ("start_only", "with resume() moving the start forward but not the last check (the pause"
-                                       " comes back in the next frame's dt)"),
-                        ("check_only", "with resume() moving the last check forward but not the start (the pause"
-                                       " is counted in the elapsed time)")),
+                        ("not_moved", ("with resume() not moving the start and the last check forward (the pause"
+                                      " comes back in the next frame's dt and in the elapsed time)")),
+                        ("start_only", ("with resume() moving the start forward but not the last check (the pause"
+                                       " comes back in the next frame's dt)")),
+                        ("check_only", ("with resume() moving the last check forward but not the start (the pause"
+                                       " is counted in the elapsed time)"))),
         mutation.choice("watch.frame", "the frame dt", "checkAndComputeDT returns 0 while paused and leaves its last"
                         " check alone, so the time before a pause arrives with the first frame after resume()",
-                        ("running", "with the other convention: each frame's dt is the running time since the"
-                                    " previous frame, so the slice before a pause arrives in the paused frame")),
+                        ("running", ("with the other convention: each frame's dt is the running time since the"
+                                    " previous frame, so the slice before a pause arrives in the paused frame"))),
         mutation.choice("watch.stop", "stop() while paused", "stop() resumes first if paused, then records the end",
                         ("no_resume", "with stop() while paused not resuming first (the pause is counted)")),
         mutation.choice("watch.start", "start() while running", "start() is ignored while the watch runs",
@@ -132,8 +132,8 @@ class Stopwatch(ModelSpec):
         mutation.choice("watch.elapsed", "the elapsed time after stop()", "once stopped, the elapsed time runs from"
                         " the start to the stop", ("now", "with the elapsed time measured to now even after stop()")),
         mutation.choice("watch.paused_dt", "the frame dt while paused", "checkAndComputeDT is 0 while paused and"
-                        " leaves its last check alone", ("counted", "with checkAndComputeDT measuring the time since"
-                                                                    " the last check while paused"),
+                        " leaves its last check alone", ("counted", ("with checkAndComputeDT measuring the time since"
+                                                                    " the last check while paused")),
                         ("repeat", "with checkAndComputeDT repeating the last frame's dt while paused")),
     )
     example = DocExample("stopwatch", None, None)

@@ -129,15 +129,15 @@ class TimeDilation(ModelSpec):
                         ("rounded", "with c = 3·10⁸ m/s, rounded")),
         mutation.choice("dilation.form", "the Lorentz factor", "Δt_e = Δt / √(1 − v²/c²), evaluated as"
                         " Δt / s with s = √((c − v)(c + v))/c",
-                        ("naive", "with √(1 − v²/c²) evaluated as written: at v ≪ c 1 − v²/c² rounds to 1 (and near c"
-                                  " it cancels), so Δt_e − Δt is lost"),
+                        ("naive", ("with √(1 − v²/c²) evaluated as written: at v ≪ c 1 − v²/c² rounds to 1 (and near c"
+                                  " it cancels), so Δt_e − Δt is lost")),
                         ("not_squared", "with v/c where the slides have v²/c² (Δt/√(1 − v/c))"),
-                        ("inverted", "with Δt multiplied by √(1 − v²/c²) instead of divided: the moving clock's"
-                                     " interval seen from the Earth is longer"),
+                        ("inverted", ("with Δt multiplied by √(1 − v²/c²) instead of divided: the moving clock's"
+                                     " interval seen from the Earth is longer")),
                         ("taylor", "with the first-order approximation γ ≈ 1 + β²/2 (good only for v ≪ c)")),
         mutation.choice("dilation.excess", "Δt_e − Δt", "Δt_e − Δt = Δt·β² / (s(1 + s)), without subtracting",
-                        ("subtracted", "with Δt_e − Δt computed by subtracting the two nearly equal numbers (at low"
-                                       " speed nothing is left of it)"),
+                        ("subtracted", ("with Δt_e − Δt computed by subtracting the two nearly equal numbers (at low"
+                                       " speed nothing is left of it)")),
                         ("taylor", "with the first-order approximation Δt_e − Δt ≈ Δt·β²/2 (good only for v ≪ c)")),
     )
     hard_cases = {"dilation": dilation_hard_case}
@@ -181,7 +181,7 @@ the slide, `1 − v²/c²` is exactly 1 in double precision at v = 1 m/s (v²/c�
         for v in speeds:
             try:
                 rows.append(self.naive_row(1.0, float(v)))
-            except Exception as exc:  # noqa: BLE001 - shown in the report, not hidden
+            except Exception as exc:
                 rows.append({"label": NAIVE_LABEL, "v": v, "survived": False, "criteria": [], "metrics": {},
                              "error": str(exc)})
         return rows

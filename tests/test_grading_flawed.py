@@ -12,12 +12,12 @@ import math
 
 import numpy as np
 import pytest
+from test_grading_support import by_case, default_plan, graded
 
 from comparisons.evaluate import evaluate
 from grading.scoring import credit
 from pbm import scenario as catalog
 from pbm.protocol import Result
-from test_grading_support import by_case, default_plan, graded
 
 TOL = 1e-9
 

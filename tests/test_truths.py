@@ -235,7 +235,7 @@ def test_lamina_moments_against_numerical_integration(shape, dims):
 def test_theory_predicts_free_fall_error_exactly():
     """The variational equation gives e₁ = (½ g t, 0) for constant gravity."""
     g = -9.8
-    f = lambda t, y: np.array([y[1], g])  # noqa: E731
+    f = lambda t, y: np.array([y[1], g])
     t = np.linspace(0, 1, 11)
     e1 = theory.leading_error(f, np.array([1.0, 3.0]), t, n_pos=1)
     np.testing.assert_allclose(e1[:, 0], 0.5 * g * t, atol=1e-10)
