@@ -15,7 +15,8 @@ from pathlib import Path
 
 from pbm import mutation, registry
 
-from .plan import Plan, build, published
+from .mutants import published
+from .plan import Plan, build
 from .rubric import load
 
 BLOCK = re.compile(r"<!-- BEGIN (operators|rubric-size) -->\n(.*?)<!-- END \1 -->", re.DOTALL)

@@ -21,13 +21,16 @@ choice     the site's own alternatives: an update made with the old value, in pl
            another shape, the unstable form, another frame, a bound included (:func:`variant`)
 =========  ==============================================================================================
 
-Besides the code's sites, three rules make operators from the spec's declarations alone
-(:func:`operators`): a **constant** a program might hard-code (``ModelSpec.constants_written``: the
-course's own values, g = −10, k_d = 0.3, e = 0.9, and the visible scenarios' values) in place of the
-request's; a constant kept in **single precision**; and an answer reported in **another unit** (µs as s,
-rad as degrees), for every output in a unit with a common confusion.  Each operator carries one plain
-sentence with the slides' formula, in the student's terms, and a second without the case's inputs for
-hidden cases.
+Besides the code's sites, rules make operators from the spec's declarations alone (:func:`operators`): a
+**constant** a program might hard-code (``ModelSpec.constants``: the course's own values of
+``constants_written``, g = −10, k_d = 0.3, e = 0.9, I = 1/k_d, and every value the visible scenarios give)
+in place of the request's, kept in **single precision**, or two ``exchangeable`` parameters swapped; an
+answer reported in **another unit** (µs as s or ms, rad as degrees, m as cm or mm), each quantity alone and
+all of a unit at once; a static 3-vector with its **components in another order or one left at 0**, for each
+formula on its own where a parameter chooses among them; and a series recorded **one step behind** the
+others, spliced from the ``run.sample`` site's mutant.  ``ModelSpec.more_operators`` adds what none of these
+express.  Each operator carries one plain sentence with the slides' formula, in the student's terms, and a
+second without the case's inputs for hidden cases.
 """
 
 from __future__ import annotations

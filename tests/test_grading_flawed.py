@@ -139,7 +139,7 @@ def test_drag_with_the_wrong_sign_loses_translation_but_not_rotation():
         translational = [m for m in checks if m.startswith(("position", "velocity"))]
         expected[name] = (case.spec.points * len(translational) / len(checks), case.spec.fidelity_points)
     assert set(expected) == {"hovercraft_straight", "hovercraft_straight_hidden", "hovercraft_turn",
-                             "hovercraft_turn_hidden", "hovercraft_heavy_hidden"}
+                             "hovercraft_turn_hidden"}
     assert_losses(report, expected)
     cases = by_case(report)
     for name in expected:
