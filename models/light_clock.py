@@ -13,11 +13,11 @@ from decimal import Decimal, localcontext
 import numpy as np
 
 from pbm import mutation
-from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm.model import EPS, DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth, TruthCheck
 from pbm.protocol import Request
 
 from .common import positive
-from .time_dilation import C_M_S, dilation_rel_error, dilation_ulps, gamma_decimal
+from .time_dilation import C_M_S, SAME_AS_ULPS, dilation_rel_error, dilation_ulps, gamma_decimal
 
 
 def light_clock_truth(req: Request) -> Truth:
@@ -35,13 +35,14 @@ def light_clock_truth(req: Request) -> Truth:
     reach = float(p["v"]) * float(proper * gamma) * int(p["ticks"])
     return Truth(values=values,
                  tolerances={"dilation_ulps": Tolerance(
-                     64, "the period accumulates 2·ticks legs of L/u_y: a few ulps each"),
-                     "proper_ulps": Tolerance(4, "2L/c: two roundings (and the truth's own)"),
+                     64, "the period accumulates 2·ticks legs of L/u_y: a few ulps each",
+                     ulps=64, scale=1 / EPS),  # the metric counts ulps
+                     "proper_ulps": Tolerance(4, "2L/c: two roundings (and the truth's own)", ulps=4, scale=1 / EPS),
                      "photon_speed_error": Tolerance(
                          4 * eps, "| |(v, u)| − c | / c with u = √((c − v)(c + v)): hypot and the square root round"
-                                  " to a few ulps of c"),
-                     "mirror_miss": Tolerance(
-                         4 * legs * eps * max(reach, float(p["mirror_distance"])),
+                                  " to a few ulps of c", ulps=4, scale=1.0),
+                     "mirror_miss": Tolerance.of_rounding(
+                         4 * legs * eps * max(reach, float(p["mirror_distance"])), max(reach, float(p["mirror_distance"])),
                          "x and v·t accumulate 2·ticks legs, each rounded to a few ulps of the distance travelled"
                          " (m)")})
 
@@ -66,10 +67,13 @@ class LightClock(ModelSpec):
               "photon_speed_error": Shape((), "1", "max over the legs of | |u| − c | / c"),
               "mirror_miss": Shape((), "m", "max |x_photon − x_mirror| at the reflections")}
     truths = {"light_clock": light_clock_truth}
+    truth_checks = {"light_clock": TruthCheck(
+        "tests/test_model_specs_static.py::test_light_clock_truth_against_mpmath_geometry",
+        "the photon's path between the moving mirrors in mpmath")}
     # The truth has no dilation_excess, so (as before the move) no dilation_excess_rel_error is computed.
     metrics = (
         Metric("dilation_rel_error", "1", "|Δt_e − Δt_e,true| / Δt_e,true", dilation_rel_error,
-               value_keys=("dilated_interval",), mode="rel"),
+               value_keys=("dilated_interval",), mode="rel", informational=SAME_AS_ULPS),
         Metric("dilation_ulps", "ulp", "|Δt_e − Δt_e,true| in units in the last place of the truth",
                dilation_ulps,
                value_keys=("dilated_interval",), mode="ulps"),

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from grading import sandbox
+from grading import cgroups, sandbox
 from grading.submission import sandbox_python
 
 pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="the sandbox is Linux-only")
@@ -26,8 +27,10 @@ def py(code: str, limits: sandbox.Limits = FAST, stdin: bytes = b"", isolation: 
        files: dict[str, str] | None = None) -> sandbox.Outcome:
     root = sandbox.new_root()
     try:
+        if files:
+            (root / "src").mkdir()
         for name, text in (files or {}).items():
-            (root / "work" / name).write_text(text)
+            (root / "src" / name).write_text(text)
         jail = sandbox.Jail(root, limits, isolation=isolation)
         return jail.run([sandbox_python(isolation), "-I", "-S", "-c", code], stdin)
     finally:
@@ -139,11 +142,12 @@ def test_it_sees_only_usr_its_files_and_private_tmp(tmp_path):
             "    except OSError as e:\n"
             "        return type(e).__name__\n"
             f"print(json.dumps({{'root': sorted(os.listdir('/')), 'work': sorted(os.listdir('/work')),"
+            " 'src': sorted(os.listdir('/src')),"
             f" 'secret': tries({str(secret)!r}), 'truths': tries({str(ROOT / 'comparisons/truths.py')!r}),"
             f" 'venv': os.path.exists({sys.prefix!r}), 'etc': sorted(os.listdir('/etc')),"
             " 'procs': len([p for p in os.listdir('/proc') if p.isdigit()]), 'host': os.uname().nodename}))\n"
             "open('mine.txt', 'w').write('ok')\n"
-            "for p in ('/', '/usr', '/work/solution.py', '/pbm'):\n"
+            "for p in ('/', '/usr', '/src/solution.py', '/src', '/pbm'):\n"
             "    try:\n"
             "        open(os.path.join(p, 'x') if os.path.isdir(p) else p, 'a').write('x'); print('WROTE', p)\n"
             "    except OSError as e:\n"
@@ -153,8 +157,8 @@ def test_it_sees_only_usr_its_files_and_private_tmp(tmp_path):
     lines = out.stdout.decode().splitlines()
     seen = json.loads(lines[0])
     assert set(seen["root"]) <= {"usr", "bin", "sbin", "lib", "lib32", "lib64", "libx32", "etc", "proc", "dev", "tmp",
-                                 "pbm", "work"}
-    assert seen["work"] == ["mine.txt", "solution.py"] or seen["work"] == ["solution.py"]
+                                 "pbm", "work", "src"}
+    assert seen["src"] == ["solution.py"] and seen["work"] == []  # the grader's copy; its own empty tmpfs
     assert seen["secret"] == seen["truths"] == "FileNotFoundError" and seen["venv"] is False
     assert seen["etc"] in ([], ["alternatives"])
     assert seen["procs"] <= 3 and seen["host"] == "sandbox"  # its own PID and UTS namespaces
@@ -176,7 +180,9 @@ def test_without_namespaces_the_uid_still_protects_the_grader(tmp_path):
 def test_no_network_but_its_own_loopback():
     import socket
 
-    assert sandbox.capabilities()["network"].startswith("none")
+    from grading.isolation_check import capabilities
+
+    assert capabilities()["network"].startswith("none")
     out = py("import socket; socket.create_connection(('192.0.2.1', 80), timeout=2)")
     assert "Network is unreachable" in out.failure()
     listener = socket.socket()
@@ -269,8 +275,14 @@ def test_check_isolation_is_staffs_one_command():
     proc = _pbm("grade", "--check-isolation")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     lines = proc.stdout.strip().splitlines()
-    assert lines[-1].startswith("11 of 11 escapes contained")
+    n = len(lines) - 1
+    assert lines[-1].startswith(f"{n} of {n} escapes contained") and n >= 22
     assert all(ln.startswith("held") for ln in lines[:-1])
+    text = proc.stdout
+    for attack in ("links bin/ to another submission", "leading out of a submission", "not UTF-8", "files in one folder",
+                   "1 TiB sparse", "collide", "memory of a whole sandbox", "more than its disk", "formula",
+                   "nested 100000 deep", "grader killed"):
+        assert attack in text
 
 
 @pytest.mark.parametrize("how", ["rootful", "userns"])
@@ -294,25 +306,156 @@ def test_both_ways_of_making_the_namespaces(how):
     assert "Read-only file system" in out.stdout.decode()
 
 
-def test_a_symlink_to_a_private_file_is_not_copied_into_the_sandbox(tmp_path):
-    from grading.submission import copy_submission
+# -- the layout of any submission, and limits of the whole sandbox ----------------------------------------
 
-    private = tmp_path / "private"
-    private.mkdir(mode=0o700)
-    (private / "rubric.toml").write_text("hidden = 1\n")
-    public = tmp_path / "public.py"
-    public.write_text("X = 1\n")
-    public.chmod(0o644)
-    sub = tmp_path / "sub"
-    sub.mkdir()
-    (sub / "solution.py").write_text("import helper\n")
-    (sub / "helper.py").symlink_to("solution.py")  # inside the submission: copied
-    (sub / "rubric.toml").symlink_to(private / "rubric.toml")  # the grader's: not copied
-    (sub / "shared.py").symlink_to(public)  # a file anyone could read anyway: copied
-    dst = tmp_path / "copy"
-    copy_submission(sub, dst, None)
-    assert sorted(p.name for p in dst.iterdir()) == (["helper.py", "shared.py", "solution.py"]
-                                                      if all(d.stat().st_mode & 0o001 for d in tmp_path.parents)
-                                                      else ["helper.py", "solution.py"])
-    assert not any(p.is_symlink() for p in dst.iterdir())
-    assert (dst / "helper.py").read_text() == "import helper\n"
+@needs_namespaces
+def test_options_of_any_size_reach_bubblewrap(tmp_path):
+    """bwrap's options come from a memory file it reads whole: a layout or an environment of any size starts
+    (written to a pipe before bwrap ran, 64 KiB of them hung the grader for ever)."""
+    root = sandbox.new_root()
+    try:
+        (root / "src").mkdir()
+        for i in range(3000):
+            (root / "src" / f"f{i:04d}.py").write_text("")
+        jail = sandbox.Jail(root, FAST, env={f"BIG{i}": "x" * 60_000 for i in range(5)})  # 300 kB of options
+        out = jail.run(["/bin/sh", "-c", 'ls /src | wc -l; printf %s "$BIG0$BIG4" | wc -c'])
+    finally:
+        sandbox.remove_tree(root)
+    assert out.ok, out.failure()
+    assert out.stdout.split() == [b"3000", b"120000"]
+
+
+needs_cgroups = pytest.mark.skipif(not (cgroups.in_force("memory") and cgroups.in_force("pids")),
+                                   reason=f"no control groups here: {cgroups.status()}")
+
+
+@needs_namespaces
+@needs_cgroups
+def test_the_memory_of_a_whole_sandbox_is_limited_not_only_each_process():
+    code = ("import os, time\nkids = []\nfor i in range(8):\n    r, w = os.pipe()\n    pid = os.fork()\n"
+            "    if pid == 0:\n        os.close(r)\n        x = bytearray(48 << 20)\n        os.write(w, b'1')\n"
+            "        time.sleep(5)\n        os._exit(0)\n    os.close(w)\n    os.set_blocking(r, False)\n"
+            "    kids.append((pid, r))\ntime.sleep(1.5)\nn = 0\nfor pid, r in kids:\n    try:\n"
+            "        said = len(os.read(r, 1))\n    except BlockingIOError:\n        said = 0\n"
+            "    n += said and os.waitpid(pid, os.WNOHANG) == (0, 0)\n"  # holding it now: said so, still alive
+            "print(n)\n")
+    out = py(code, sandbox.Limits(wall_s=10, cpu_s=10, memory_mb=128, processes=16))
+    held = int(out.stdout.decode().split()[-1])
+    assert held * 48 <= 128  # each process may hold 128 MiB (RLIMIT_AS); together they may not
+    limited = py(code, sandbox.Limits(wall_s=10, cpu_s=10, memory_mb=512, processes=16))
+    assert int(limited.stdout.decode().split()[-1]) == 8  # the same program, room for all: the limit is what bit
+
+
+@needs_namespaces
+@needs_cgroups
+def test_a_sandbox_killed_for_memory_says_so():
+    code = "import os\nfor i in range(4):\n    os.fork()\nx = bytearray(60 << 20)\nimport time; time.sleep(3)"
+    out = py(code, sandbox.Limits(wall_s=10, cpu_s=10, memory_mb=128, processes=32))
+    assert "its processes together reached the sandbox's limit of 128 MiB" in (out.failure() or ""), out.failure()
+
+
+@needs_namespaces
+def test_a_build_writes_to_its_own_tmpfs_never_the_hosts_disk():
+    root = sandbox.new_root()
+    try:
+        jail = sandbox.Jail(root, sandbox.Limits(wall_s=20, cpu_s=20, memory_mb=256, disk_mb=16, file_bytes=64 << 20),
+                            cwd="/build")
+        out = jail.run(["/bin/sh", "-c", "dd if=/dev/zero of=/build/fill bs=1M count=32 2>&1; ls /build"])
+        on_host = sum(f.stat().st_size for f in root.rglob("*") if f.is_file())
+    finally:
+        sandbox.remove_tree(root)
+    assert b"No space left on device" in out.stdout and on_host == 0
+
+
+HYBRID = """\
+32 23 0:29 / /sys/fs/cgroup rw,relatime - tmpfs tmpfs rw,mode=755
+36 32 0:33 / /sys/fs/cgroup/memory rw,relatime - cgroup cgroup rw,memory
+40 32 0:37 / /sys/fs/cgroup/pids rw,relatime - cgroup cgroup rw,pids
+42 32 0:39 / /sys/fs/cgroup/unified rw,relatime - cgroup2 cgroup2 rw
+"""
+UNIFIED = "30 23 0:26 / /sys/fs/cgroup rw,nosuid - cgroup2 cgroup2 rw,nsdelegate\n"
+
+
+@pytest.mark.parametrize("mounts, own, v2, found, why", [
+    (HYBRID, "4:memory:/system.slice/grader.service\n8:pids:/\n0::/\n", "hugetlb",
+     {"memory": (1, "/sys/fs/cgroup/memory", "/system.slice/grader.service"), "pids": (1, "/sys/fs/cgroup/pids", "/")}, {}),
+    (UNIFIED, "0::/user.slice/session-1.scope\n", "cpu memory pids",
+     {"memory": (2, "/sys/fs/cgroup", "/user.slice/session-1.scope"),
+      "pids": (2, "/sys/fs/cgroup", "/user.slice/session-1.scope")}, {}),
+    (UNIFIED, "0::/\n", "cpu io", {}, {"memory": "holds only cpu, io", "pids": "holds only cpu, io"}),
+    ("", "", "", {}, {"memory": "no memory controller is mounted", "pids": "no pids controller is mounted"}),
+])
+def test_the_controllers_are_found_where_the_kernel_mounts_them(mounts, own, v2, found, why):
+    got, reasons = cgroups.locate(cgroups.parse_mounts(mounts), cgroups.parse_own(own), set(v2.split()))
+    assert got == found
+    assert set(reasons) == set(why) and all(why[k] in reasons[k] for k in why)
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+@pytest.mark.parametrize("mode", ["link_bin", "link_file", "fifo", "proc"])
+@pytest.mark.parametrize("isolation", [pytest.param("namespaces", marks=needs_namespaces), "none"])
+def test_a_build_hands_over_only_a_program_it_wrote(tmp_path, mode, isolation):
+    """The program leaves the build only as a regular file the build wrote, opened without following a link:
+    not another student's, even where no namespace hides that one (--isolation=none)."""
+    from grading.submission import Submission
+
+    victim = tmp_path / "victim"
+    (victim / "bin").mkdir(parents=True)
+    (victim / "bin" / "solution").write_bytes(b"#!/bin/sh\necho VICTIM-PROGRAM\n")
+    (victim / "bin" / "solution").chmod(0o755)
+    thief = tmp_path / "thief"
+    shutil.copytree(ROOT / "tests/fixtures/hostile/steal_binary", thief)
+    (thief / "mode.mk").write_text(f"MODE = {mode}\n")
+    (thief / "targets.json").write_text(json.dumps({"victim_cpp": str(victim)}))
+    sub = Submission(thief, isolation=isolation)
+    why = sub.prepare()
+    assert why and why.startswith("the build succeeded but did not produce bin/solution"), why
+    assert sub._binary is None
+
+
+@pytest.mark.parametrize("isolation", [pytest.param("namespaces", marks=needs_namespaces), "none"])
+def test_a_runner_started_again_gets_a_fresh_copy_of_the_submission(tmp_path, isolation):
+    """After a request that killed it, a fresh runner answers the rest, from a fresh copy of the files (what
+    the first one wrote into its working folder is gone, with or without namespaces)."""
+    from grading.submission import RunLimits, Submission
+    from pbm import scenario
+
+    sub = tmp_path / "s"
+    (sub / "pkg").mkdir(parents=True)
+    (sub / "pkg" / "helper.py").write_text("X = 1\n")
+    (sub / "link.py").symlink_to("pkg/helper.py")
+    (sub / "solution.py").write_text(
+        "import os, time, link\n"
+        "def run(request):\n"
+        "    if os.path.exists('mine.txt'):\n"
+        "        return {'error': 'a file of the previous runner is still here'}\n"
+        "    open('mine.txt', 'w').write('x')\n"
+        "    time.sleep(60)\n")
+    request = next(iter(scenario.catalog().values())).request()
+    limits = RunLimits(request=sandbox.Limits(wall_s=1, cpu_s=1))
+    answers = Submission(sub, limits, isolation=isolation).answer([request, request])
+    assert [a.error for a in answers] == ["timed out: no answer within the wall-clock limit of 1 s (killed)"] * 2
+
+
+def test_without_namespaces_the_program_dies_with_the_grader(tmp_path):
+    """``--isolation=none`` has no bwrap to die with its parent: the program itself does (and the grader's
+    janitor empties its control groups)."""
+    token = f"pbm-orphan-{os.getpid()}-{time.monotonic_ns()}"
+    code = ("from grading import sandbox\nfrom grading.submission import sandbox_python\n"
+            "jail = sandbox.Jail(sandbox.new_root(), sandbox.Limits(wall_s=60, cpu_s=60), isolation='none')\n"
+            f"jail.run([sandbox_python('none'), '-c', 'import time; time.sleep(60)', {token!r}])\n")
+    grader = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env={**os.environ, "TMPDIR": str(tmp_path)})
+    try:
+        deadline = time.monotonic() + 60
+        while not live_with(token) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert live_with(token)
+        grader.kill()
+        grader.wait()
+        deadline = time.monotonic() + 10
+        while live_with(token) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert live_with(token) == [] and list(tmp_path.iterdir()) == []
+    finally:
+        for pid in live_with(token):
+            os.kill(pid, 9)
