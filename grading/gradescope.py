@@ -31,7 +31,8 @@ def _accuracy_output(c: dict[str, Any]) -> str:
     else:  # a hidden case: what went wrong, without its inputs (the fidelity test says where it departs)
         lines += [h for h in c.get("hints", []) if h != (c.get("fidelity") or {}).get("hidden_message")]
     if c.get("mistake"):
-        lines.append(f"likely cause: {c['mistake']['message']}")
+        label = "likely cause" if c["mistake"].get("identified", True) else "cause"
+        lines.append(f"{label}: {c['mistake']['message']}")
     return "\n".join(lines)
 
 
