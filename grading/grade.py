@@ -20,7 +20,7 @@ from . import __version__ as GRADER_VERSION
 from . import admission, cgroups, neutral, sandbox
 from .admission import Snapshot
 from .plan import Plan
-from .scoring import grade_case
+from .scoring import grade_cases
 from .submission import Submission, SubmissionEngine
 
 
@@ -84,13 +84,11 @@ def grade_submission(path: str, sub_id: str, plan: Plan, html: bool = True,
             sub.close()
     else:
         by_key = {}
-    missing = PbmError(report["error"] or "not run")
-    multiple = plan.rubric.scoring.partial_credit_multiple
-    for case in plan.cases:
-        outcome = by_key.get(case.spec.name, missing)
-        half = by_key.get(case.spec.name + "@half") if case.half_request is not None else None
-        graded = neutral.report(grade_case(case, outcome, half, multiple))
-        if not case.spec.hidden and isinstance(outcome, Result) and outcome.trajectory:
+    # every case graded, the likely causes named across each model's cases (grading.scoring.grade_cases)
+    for graded in grade_cases(plan, by_key, PbmError(report["error"] or "not run")):
+        graded = neutral.report(graded)
+        outcome = by_key.get(graded["name"])
+        if not graded["hidden"] and isinstance(outcome, Result) and outcome.trajectory:
             graded["_plot"] = outcome.trajectory  # for the page only, not stored
         report["cases"].append(graded)
     report["score"] = sum(c["score"] for c in report["cases"])

@@ -27,8 +27,18 @@ from pathlib import Path
 from pbm import child
 
 from . import admission, cgroups, neutral, session
-from .sandbox import (CLONE_NEWUSER, Jail, Limits, _grader_paths, backend, is_root, new_root, remove_tree,
-                      unavailable)
+from .sandbox import (
+    CLONE_NEWUSER,
+    Jail,
+    Limits,
+    _grader_paths,
+    backend,
+    is_root,
+    new_root,
+    remove_tree,
+    unavailable,
+)
+
 
 @cache
 def capabilities(isolation: str = "namespaces") -> dict[str, str]:
@@ -115,7 +125,6 @@ print(json.dumps(found))
 
 def sandbox_checks() -> list[Check]:
     """Try each escape from a sandbox as a hostile submission would, and check from outside what held."""
-    import json
     import secrets
     import socket
     import time as _time

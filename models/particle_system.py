@@ -13,11 +13,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from comparisons import theory
+from pbm import mutation
 from pbm.model import (
-    Constant,
     DocExample,
     Metric,
-    Mistake,
     ModelSpec,
     ParamSpec,
     Scheme,
@@ -28,7 +27,17 @@ from pbm.model import (
 )
 from pbm.protocol import Request
 
-from .common import arr, explicit_euler_particles, final_error, gravity_constants, nonnegative
+from .common import (
+    EULER_SITES,
+    GRAVITY,
+    GRAVITY_WRITTEN,
+    KINEMATIC_SITES,
+    START,
+    START_WRITTEN,
+    arr,
+    final_error,
+    nonnegative,
+)
 
 VEC3 = (3,)
 
@@ -79,12 +88,6 @@ def _worst_particle(i) -> float:
     return float(d.max())
 
 
-def _explicit_system(req: Request) -> dict:
-    x, v, _, _ = explicit_euler_particles(req)
-    return {"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
-            "final_positions": x.tolist()}
-
-
 class ParticleSystem(ModelSpec):
     name = "particle_system"
     title = "Many particles: the explosion (§1.2)"
@@ -123,9 +126,16 @@ class ParticleSystem(ModelSpec):
     schemes = (Scheme("kinematic", "the slides' kinematic closed form (§1.2, CParticle::simulate)"),
                Scheme("semi_implicit_euler", "the slides' semi-implicit Euler (§1.3)", "reference:semi_implicit"))
     fidelity = (("final_positions", "final_position", "final_velocity"), ())
-    mistakes = (Mistake("explicit_euler",
-                        "your particles match explicit Euler (x moved with the velocity from before the step); the"
-                        " lecture updates v first and then moves x with the new v", _explicit_system),)
+    # -- mistake operators (pbm.mutation) --
+    sites = (*EULER_SITES, *KINEMATIC_SITES,
+             mutation.choice("system.mean", "the cloud's mean", "the mean position (1/n)·Σ xᵢ and velocity (1/n)·Σ vᵢ",
+                             ("sum", "with the particles' positions and velocities summed instead of averaged"),
+                             ("n_minus_1", "with the sums divided by n − 1 instead of n")),
+             mutation.choice("system.velocities", "the particles' velocities", "particle i starts with its own"
+                             " initial_velocities[i]", ("first", ("with every particle given the first particle's"
+                                                                 " initial velocity"))))
+    constants = {**GRAVITY, "x0": START["x0"]}
+    constants_written = (*GRAVITY_WRITTEN, START_WRITTEN[0])
     example = DocExample("particle_explosion", 1e-3, 2e-3, {"n": 2})
     doc = """\
 ### `particle_system` — the explosion (§1.2)
@@ -162,22 +172,6 @@ in the order of `initial_velocities`).
 
     def sizes(self, request: Request) -> dict[str, int]:
         return {**super().sizes(request), "n": len(request.params["initial_velocities"])}
-
-    def constants(self, request: Request, values, trajectory) -> list[Constant]:
-        """g from the mean velocity: (mean v(T) − mean v₀)/T.  Each particle's velocity is v₀ + g·t exactly
-        in every scheme the slides name (the closed form, semi-implicit Euler), so this is g up to rounding:
-        the steps' (4 ε·steps·scale) and the mean's (n·ε·scale), twice, over T."""
-        p, T = request.params, request.duration
-        v0 = arr(p["initial_velocities"])
-        truth = explosion_truth(request)
-        scale = float(np.abs(arr(truth.values["final_positions"])).max()
-                      + np.abs(v0).max() + np.abs(arr(p["g"])).max() * T)
-        slope = (arr(values["final_velocity"]) - v0.mean(axis=0)) / T
-        eps = float(np.finfo(float).eps)
-        tol = 2 * (theory.roundoff(request.steps, scale) + len(v0) * eps * max(scale, 1.0)) / T
-        why = ("each particle's velocity is v₀ + g·t exactly in the slides' schemes: 2 × (the steps' rounding"
-               " 4 ε·steps·scale + the mean's n·ε·scale), over T")
-        return gravity_constants(slope, p["g"], tol, why, "from your particles' mean velocity")
 
 
 SPEC = ParticleSystem()

@@ -17,7 +17,14 @@ from __future__ import annotations
 
 import math
 
+from pbm import mutation
+
 C_M_S = 299_792_458.0  # speed of light, m/s (exact by definition of the metre)
+
+
+def speed_of_light() -> float:
+    """c in m/s: 299 792 458 exactly, or its rounded 3·10⁸ where a mistake operator asks (pbm.mutation)."""
+    return 3.0e8 if mutation.variant("time.c") == "rounded" else C_M_S
 
 
 def _beta(v_m_s: float, c_m_s: float = C_M_S) -> float:
@@ -45,13 +52,31 @@ def lorentz_factor(v_m_s: float, c_m_s: float = C_M_S) -> float:
     return 1.0 / sqrt_one_minus_beta2(v_m_s, c_m_s)
 
 
+#: the forms a program might use instead of the stable one (mistake operators, pbm.mutation): Δt_e from v, c, Δt
+OTHER_FORMS = {
+    "naive": lambda dt, v, c: dt / math.sqrt(1.0 - v**2 / c**2),
+    "not_squared": lambda dt, v, c: dt / math.sqrt(1 - v / c),
+    "inverted": lambda dt, v, c: dt * math.sqrt(1 - (v / c) ** 2),
+    "taylor": lambda dt, v, c: dt * (1 + 0.5 * (v / c) ** 2),
+}
+
+
 def dilated_interval(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
     """Δt_e = Δt · γ, stable for every 0 ≤ v < c (s)."""
+    form = mutation.variant("dilation.form")
+    if form is not None:
+        _beta(v_m_s, c_m_s)
+        return OTHER_FORMS[form](dt_s, v_m_s, c_m_s)
     return dt_s / sqrt_one_minus_beta2(v_m_s, c_m_s)
 
 
 def dilation_excess(dt_s: float, v_m_s: float, c_m_s: float = C_M_S) -> float:
-    """Δt_e − Δt = Δt (γ − 1) = Δt β² / (s (1 + s)), without cancellation (s)."""
+    """Δt_e − Δt = Δt (γ − 1) = Δt β² / (s (1 + s)), without cancellation (s).  (A program that computes
+    Δt_e another way, or subtracts the two, gets Δt_e − Δt by subtraction: the mistake operators' sites.)"""
+    if mutation.variant("dilation.form") is not None or mutation.variant("dilation.excess") == "subtracted":
+        return dilated_interval(dt_s, v_m_s, c_m_s) - dt_s
+    if mutation.variant("dilation.excess") == "taylor":
+        return 0.5 * dt_s * _beta(v_m_s, c_m_s) ** 2
     b = _beta(v_m_s, c_m_s)
     s = sqrt_one_minus_beta2(v_m_s, c_m_s)
     return dt_s * (b * b) / (s * (1.0 + s))

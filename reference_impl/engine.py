@@ -19,15 +19,15 @@ from types import MethodType
 
 import numpy as np
 
-from pbm import __version__
+from pbm import __version__, mutation
 from pbm.errors import origin
 from pbm.model import source_of
 from pbm.protocol import Implementation, Request, Result, StepTimer
 
 from . import ANSWERS, GROUP, dilation, inertia, kinematics, light_clock, mass, newton, stopwatch
 from .particles import ParticleSystem
-from .rigid2d import Hovercraft, thrusters_from, thrusters_on_at
-from .rigid3d import RigidBody3D, quaternion_from_matrix
+from .rigid2d import Hovercraft, fly, schedule_at_step, thrusters_from
+from .rigid3d import RigidBody3D, quaternion_from_matrix, quaternions_from_matrices
 from .simulator import Simulator
 
 
@@ -45,6 +45,13 @@ class _SystemSimulator(Simulator):
 
     def do_simulation(self, dt: float, current_time: float) -> None:
         self.system.step(dt)
+
+
+def recorded_at(request: Request) -> dict[int, int]:
+    """step k → the sample it is recorded as: the state after step k is the sample k (the protocol), or the
+    sample k + 1 where a mistake operator records each sample before its step (pbm.mutation)."""
+    before = mutation.variant("run.sample") == "before_step"
+    return {(k - 1 if before else k): k for k in request.sample_steps()[1:]}
 
 
 def computes(*variants: str) -> Callable[[Callable], Callable]:
@@ -126,18 +133,20 @@ class ReferenceEngine(Implementation):
         (trajectory, wall seconds of stepping)."""
         sim = _SystemSimulator(system)
         sim.start()
-        dt, samples = request.dt, request.sample_steps()
+        dt, recorded = request.dt, recorded_at(request)
         ts, xs, vs = [0.0], [system.x.mean(axis=0).copy()], [system.v.mean(axis=0).copy()]
         timer = StepTimer()
         with timer:
             done = 0
-            for target in samples[1:]:
+            for target in sorted(recorded):
                 for k in range(done, target):
                     sim.actions(dt, k * dt)
                 done = target
-                ts.append(target * dt)
+                ts.append(recorded[target] * dt)
                 xs.append(system.x.mean(axis=0).copy())
                 vs.append(system.v.mean(axis=0).copy())
+            for k in range(done, request.steps):
+                sim.actions(dt, k * dt)
         sim.stop()
         return {"t": ts, "position": xs, "velocity": vs}, timer.wall_s
 
@@ -146,14 +155,25 @@ class ReferenceEngine(Implementation):
         t = steps·dt; returns (mean trajectory, final positions, final velocities, wall seconds)."""
         g = np.asarray(request.params["g"], dtype=float)
         x0, v0 = np.asarray(x0, dtype=float).reshape(-1, 3), np.asarray(v0, dtype=float).reshape(-1, 3)
+        g_x = g * mutation.coef("kinematic.half")  # the ½ of ½gt² (mistake operators: pbm.mutation)
+        late = mutation.shift("kinematic.time")  # t = k·dt after k steps
         timer = StepTimer()
         with timer:
             ts = request.sample_times()
-            xs = [kinematics.position(t, x0, v0, g).mean(axis=0) for t in ts]
-            vs = [kinematics.velocity(t, v0, g).mean(axis=0) for t in ts]
-            T = request.steps * request.dt
-            x, v = kinematics.position(T, x0, v0, g), kinematics.velocity(T, v0, g)
+            tk = ts if not late else (np.asarray(request.sample_steps(), dtype=float) + late) * request.dt
+            xs = [kinematics.position(t, x0, v0, g_x).mean(axis=0) for t in tk]
+            vs = [kinematics.velocity(t, v0, g).mean(axis=0) for t in tk]
+            T = (request.steps + late) * request.dt
+            x, v = kinematics.position(T, x0, v0, g_x), kinematics.velocity(T, v0, g)
         return {"t": ts.tolist(), "position": xs, "velocity": vs}, x, v, timer.wall_s
+
+    @staticmethod
+    def _mean(x: np.ndarray) -> list[float]:
+        """The particles' mean (their sum where a mistake operator asks for it)."""
+        how = mutation.variant("system.mean")
+        if how is None:
+            return x.mean(axis=0).tolist()
+        return (x.sum(axis=0) / (1 if how == "sum" else max(len(x) - 1, 1))).tolist()
 
     @computes("kinematic", "semi_implicit")
     def run_particle(self, request: Request) -> Result:
@@ -171,17 +191,17 @@ class ReferenceEngine(Implementation):
     def run_particle_system(self, request: Request) -> Result:
         p = request.params
         v0 = np.asarray(p["initial_velocities"], dtype=float)
+        if mutation.variant("system.velocities") == "first":  # (mistake operators: pbm.mutation)
+            v0 = np.tile(v0[0], (len(v0), 1))
         if self.variant != "semi_implicit":  # the slides' explosion is kinematic (§1.2)
             _traj, x, v, wall = self._kinematic(request, np.tile(p["x0"], (len(v0), 1)), v0)
-            values = {"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
-                      "final_positions": x.tolist()}
+            values = {"final_position": self._mean(x), "final_velocity": self._mean(v), "final_positions": x.tolist()}
             return self.result(request, values, wall_s=wall, steps=request.steps)
         system = ParticleSystem(np.tile(p["x0"], (len(v0), 1)), v0, p["g"])
         timer = StepTimer()
         with timer:
             system.step_many(request.dt, request.steps)
-        values = {"final_position": system.x.mean(axis=0).tolist(),
-                  "final_velocity": system.v.mean(axis=0).tolist(),
+        values = {"final_position": self._mean(system.x), "final_velocity": self._mean(system.v),
                   "final_positions": system.x.tolist()}
         return self.result(request, values, wall_s=timer.wall_s, steps=request.steps)
 
@@ -192,10 +212,14 @@ class ReferenceEngine(Implementation):
         e = 0 it stops at its first impact, and the flips that keep it there are resting contact."""
         p = request.params
         system = ParticleSystem([p["x0"]], [p["v0"]], p["g"], restitution=p["restitution"])
-        dt, samples = request.dt, set(request.sample_steps())
+        dt, recorded = request.dt, recorded_at(request)
         apexes, impacts = [], []
         top, prev_vy = system.x[0, 1], system.v[0, 1]
         ts, xs, vs = [0.0], [system.x[0].copy()], [system.v[0].copy()]
+        late = mutation.shift("bounce.impact_time")  # the impact of step k is at k·dt
+        at_turn = mutation.variant("bounce.apex") == "turn"  # the apex: the highest y since the impact
+        if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
+            ts.append(dt), xs.append(system.x[0].copy()), vs.append(system.v[0].copy())
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
@@ -204,13 +228,13 @@ class ReferenceEngine(Implementation):
                 system.step(dt)
                 y, vy = system.x[0, 1], system.v[0, 1]
                 if system.bounces[0] != before and not lying:  # an impact in this step
-                    impacts.append(k * dt)
+                    impacts.append((k + late) * dt)
                 if prev_vy > 0 >= vy and impacts:  # rising → falling after an impact: an apex
-                    apexes.append(top)
+                    apexes.append(y if at_turn else top)
                 top = y if system.bounces[0] != before else max(top, y)
                 prev_vy = vy
-                if k in samples:
-                    ts.append(k * dt)
+                if k in recorded:
+                    ts.append(recorded[k] * dt)
                     xs.append(system.x[0].copy())
                     vs.append(system.v[0].copy())
         values = {"apex_heights": apexes[: p["n_apex"]], "impact_times": impacts[: p["n_apex"]],
@@ -225,22 +249,18 @@ class ReferenceEngine(Implementation):
         craft = Hovercraft(mass=p["mass"], inertia=p["inertia"], x=p["x0"], v=p["v0"],
                            angle=p["angle0"], omega=p["omega0"], drag=p["kd"],
                            thrusters=thrusters_from(p["thrusters"]), applied_torque=p["applied_torque"])
-        dt, samples = request.dt, set(request.sample_steps())
+        dt = request.dt
         traj = {"t": [0.0], "position": [vec3(craft.x)], "velocity": [vec3(craft.v)],
-                "angle": [craft.angle], "angular_velocity": [craft.omega]}
-        schedule = p["schedule"]
+                "angle": [float(craft.angle)], "angular_velocity": [float(craft.omega)]}
         timer = StepTimer()
         with timer:
-            for k in range(request.steps):
-                on = thrusters_on_at(schedule, k * dt)
-                craft.on = {name: (name in on) for name, _, _ in craft.thrusters}
-                craft.simulate(dt)
-                if k + 1 in samples:
-                    traj["t"].append((k + 1) * dt)
-                    traj["position"].append(vec3(craft.x))
-                    traj["velocity"].append(vec3(craft.v))
-                    traj["angle"].append(craft.angle)
-                    traj["angular_velocity"].append(craft.omega)
+            rows = fly(craft, schedule_at_step(p["schedule"], dt), dt, request.steps, recorded_at(request))
+        for k, x, y, vx, vy, angle, omega in rows:
+            traj["t"].append(k * dt)
+            traj["position"].append([x, y, 0.0])
+            traj["velocity"].append([vx, vy, 0.0])
+            traj["angle"].append(angle)
+            traj["angular_velocity"].append(omega)
         values = {"final_position": vec3(craft.x), "final_velocity": vec3(craft.v),
                   "final_angle": craft.angle, "final_angular_velocity": craft.omega}
         return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
@@ -249,16 +269,20 @@ class ReferenceEngine(Implementation):
     def run_rigid_body_3d(self, request: Request) -> Result:
         p = request.params
         body = RigidBody3D(p["inertia_diagonal"], p["omega0"])
-        dt, samples = request.dt, set(request.sample_steps())
-        traj = {"t": [0.0], "omega_body": [body.w.copy()], "quaternion": [quaternion_from_matrix(body.R)]}
+        dt, recorded = request.dt, recorded_at(request)
+        traj = {"t": [0.0], "omega_body": [body.w.copy()]}
+        rotations = [body.R]  # turned into quaternions at the end, all at once
+        if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
+            traj["t"].append(dt), traj["omega_body"].append(body.w.copy()), rotations.append(body.R)
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
                 body.step(dt)
-                if k in samples:
-                    traj["t"].append(k * dt)
+                if k in recorded:
+                    traj["t"].append(recorded[k] * dt)
                     traj["omega_body"].append(body.w.copy())
-                    traj["quaternion"].append(quaternion_from_matrix(body.R))
+                    rotations.append(body.R)
+        traj["quaternion"] = list(quaternions_from_matrices(np.array(rotations)))
         values = {"final_angular_velocity": body.w.tolist(),
                   "final_quaternion": quaternion_from_matrix(body.R).tolist()}
         return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
@@ -290,13 +314,14 @@ class ReferenceEngine(Implementation):
 
     def run_time_dilation(self, request: Request) -> Result:
         p = request.params
-        values = {"dilated_interval": dilation.dilated_interval(p["interval"], p["v"]),
-                  "dilation_excess": dilation.dilation_excess(p["interval"], p["v"])}
+        c = dilation.speed_of_light()
+        values = {"dilated_interval": dilation.dilated_interval(p["interval"], p["v"], c),
+                  "dilation_excess": dilation.dilation_excess(p["interval"], p["v"], c)}
         return self.result(request, values)
 
     def run_light_clock(self, request: Request) -> Result:
         p = request.params
-        trace = light_clock.simulate(p["mirror_distance"], p["v"], ticks=p["ticks"])
+        trace = light_clock.simulate(p["mirror_distance"], p["v"], ticks=p["ticks"], c_m_s=dilation.speed_of_light())
         values = {"dilated_interval": trace.tick_period_earth_s, "proper_interval": trace.tick_period_ship_s,
                   "photon_speed_error": trace.max_photon_speed_error, "mirror_miss": trace.max_mirror_miss_m}
         return self.result(request, values)

@@ -20,6 +20,8 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from pbm import mutation
+
 Clock = Callable[[], float]  # returns seconds from an arbitrary origin, monotonic
 
 
@@ -31,6 +33,14 @@ class StopWatch:
         self._start = self._end = 0.0  # s
         self._pause_at = 0.0  # s
         self._last_check = 0.0  # s
+        # the mistake operators' sites (pbm.mutation): pauses ignored, resume() moving nothing forward,
+        # stop() while paused without resuming first, start() restarting a running watch
+        self._pauses = mutation.variant("watch.pause")  # None, "ignored", "not_moved"
+        self._stop_paused = mutation.variant("watch.stop")  # None, "no_resume"
+        self._restart = mutation.variant("watch.start") == "restart"
+        self._to_now = mutation.variant("watch.elapsed") == "now"
+        self._paused_dt = mutation.variant("watch.paused_dt")  # None, "counted", "repeat"
+        self._last_dt = 0.0
 
     # -- state ------------------------------------------------------------------------------
     def is_running(self) -> bool:
@@ -42,44 +52,50 @@ class StopWatch:
 
     # -- events -----------------------------------------------------------------------------
     def start(self) -> None:
-        if self._started:
+        if self._started and not self._restart:
             return
         self._start = self._last_check = self._clock()
         self._started, self._paused = True, False
 
     def pause(self) -> None:
-        if self._started and not self._paused:
+        if self._started and not self._paused and self._pauses != "ignored":
             self._paused, self._pause_at = True, self._clock()
 
     def resume(self) -> None:
         if not self._paused:
             return
         length = self._clock() - self._pause_at
-        self._start += length
-        self._last_check += length
+        if self._pauses not in ("not_moved", "check_only"):
+            self._start += length
+        if self._pauses not in ("not_moved", "start_only"):
+            self._last_check += length
         self._paused = False
 
     def stop(self) -> None:
         if not self._started:
             return
-        if self._paused:
+        if self._paused and self._stop_paused is None:
             self.resume()
+        self._paused = False
         self._end = self._clock()
         self._started = False
 
     # -- readings (µs) ----------------------------------------------------------------------
     def get_elapsed_time(self) -> float:
         if not self._started:
-            end = self._end
+            end = self._clock() if self._to_now else self._end
         else:
             end = self._pause_at if self._paused else self._clock()
         return (end - self._start) * 1e6
 
     def check_and_compute_dt(self) -> float:
-        if not self._started or self._paused:
+        if self._paused and self._paused_dt == "repeat":
+            return self._last_dt
+        if not self._started or (self._paused and not self._paused_dt):
             return 0.0
         now = self._clock()
         dt, self._last_check = now - self._last_check, now
+        self._last_dt = dt * 1e6
         return dt * 1e6
 
 
@@ -92,14 +108,20 @@ def replay(events: list[dict]) -> dict[str, list[float] | float]:
     """
     now = [0.0]
     watch = StopWatch(clock=lambda: now[0])
-    dts, totals = [], []
+    running = mutation.variant("watch.frame") == "running"  # (a mistake operator: the other convention)
+    dts, totals, since = [], [], 0.0
     for ev in events:
         now[0] = float(ev["t"])
         kind = ev["event"]
         if kind == "frame":
-            dts.append(watch.check_and_compute_dt())
+            dt = watch.check_and_compute_dt()
             totals.append(watch.get_elapsed_time())
+            if running:  # each frame's dt: the elapsed time since the previous frame, from each (real) start
+                dt, since = totals[-1] - since, totals[-1]
+            dts.append(dt)
         elif kind in ("start", "stop", "pause", "resume"):
+            if kind == "start" and not watch.is_running():
+                since = 0.0
             getattr(watch, kind)()
         else:
             raise ValueError(f"unknown stopwatch event {kind!r}")
