@@ -4,7 +4,8 @@ A time-stepped model is compared on its ``fidelity`` keys (values and series, :a
 against the accumulated round-off of the run, :func:`comparisons.theory.roundoff` (4 ε per step on the largest
 quantity): the same scheme evaluated in another language or another order of operations stays within it, any
 other scheme or any other mistake moves the answer by far more.  Quaternions (``Shape.kind == "quaternion"``)
-are compared as rotations: q and −q are the same orientation.  A model without time steps is compared on
+are compared as rotations: q and −q are the same orientation.  A key with a :class:`pbm.model.Latitude` (a
+detail the slides leave open, such as the form of a rotation step) is allowed that much more.  A model without time steps is compared on
 every value, key by key, to 1e-9 relative (so a 1e-18 s dilation excess is not drowned by a 1 s interval),
 with an allowance of 1e-12 of the key's largest value for round-off near zero, and of the absolute bound of
 the key's own check where it has one (:func:`rounding_allowance`: that bound is the rounding of a double
@@ -33,10 +34,11 @@ def _aligned(got: np.ndarray, want: np.ndarray) -> np.ndarray:
     return np.where(flip, -got, got)
 
 
-def _first_difference(key: str, a: np.ndarray, b: np.ndarray, bound: float,
+def _first_difference(key: str, a: np.ndarray, b: np.ndarray, bound: float | np.ndarray,
                       t: np.ndarray | None, steps: list[int] | None) -> tuple[str, str, int | None] | None:
     """('position y at step 1200 (t = 1.2 s) differs by 4.9e-06', 'position y', 1200) — the first sample
-    (or entry) beyond ``bound``, what it is without its time and size (for a hidden case), and its step."""
+    (or entry) beyond ``bound`` (a number, or one per sample of a series), what it is without its time and size
+    (for a hidden case), and its step."""
     d = np.abs(a - b)
     name = key.replace("_", " ")
     if t is None:  # a value: a number, a vector, or a list of rows
@@ -85,6 +87,8 @@ def difference(case: Any, got: Answer, want: Answer) -> dict[str, Any]:
     worst, where, keys = 0.0, None, []
     quaternions = {k for k, s in {**model.values, **model.trajectory}.items() if s.kind == "quaternion"}
     for key, g, w, is_series in pairs:
+        allowed = bound + (model.latitude[key].amount(request, np.asarray(steps) if is_series else request.steps)
+                           if key in model.latitude else 0.0)
         try:
             a, b = np.asarray(g, dtype=float), np.asarray(w, dtype=float)
         except (TypeError, ValueError):
@@ -100,11 +104,11 @@ def difference(case: Any, got: Answer, want: Answer) -> dict[str, Any]:
         if key in quaternions:
             a = _aligned(a, b)
         d = float(np.max(np.abs(a - b)))
-        if not d <= bound:
+        first = _first_difference(key, a, b, allowed, t if is_series else None, steps if is_series else None)
+        if first is not None:
             keys.append(key)
         worst = max(worst, d) if not np.isnan(d) else float("inf")
-        if where is None:
-            where = _first_difference(key, a, b, bound, t if is_series else None, steps if is_series else None)
+        where = where or first
     return {"diff": worst, "bound": bound, "where": where and where[0], "what": where and where[1],
             "step": where and where[2], "keys": keys}
 

@@ -20,6 +20,7 @@ from comparisons.criteria import criterion, num, traj_array
 from pbm import mutation
 from pbm.model import (
     DocExample,
+    Latitude,
     Metric,
     ModelSpec,
     ParamSpec,
@@ -44,7 +45,7 @@ from .common import (
     series_err,
     vec_err,
 )
-from .rigid_body_3d_momentum import momentum_drift_tolerance
+from .rigid_body_3d_momentum import momentum_drift_tolerance, turn_form_latitude
 
 VEC3 = (3,)
 
@@ -353,9 +354,6 @@ SITES = (
                     " after its update", ("old", "with the orientation turned by the ω from before the step")),
     mutation.term("orient.angle", "the rotation angle |ω|·dt of each step",
                   "Δq = (cos(θ/2), sin(θ/2)·ω/|ω|) with θ = |ω|·dt", ops=("doubled", "halved")),
-    mutation.choice("orient.integrator", "the orientation step", "turn by the rotation itself, Δq = (cos(θ/2),"
-                    " sin(θ/2)·ω/|ω|), θ = |ω|·dt", ("first_order", ("with the orientation stepped by q ← q + ½·dt·q ⊗ (0,"
-                                                     " ω), normalised (a first-order step of the rotation)"))),
     *RUN_SITES,
 )
 
@@ -445,10 +443,7 @@ class RigidBody3D(ModelSpec):
         Metric("kinetic_energy_drift", "1", "max over the run of |T(t) − T(0)| / T(0)",
                lambda i: float(i.values.get("kinetic_energy_drift", NAN))),
         Metric("angular_momentum_drift", "1", "max over the run of |H(t) − H(0)| / |H(0)| (world frame)",
-               lambda i: float(i.values.get("angular_momentum_drift", NAN)),
-               informational="shown, not checked: no bound is derived for the world-frame drift (it depends on"
-                             " the orientation update as well as on ω); omega_error_max and the energy drift are"
-                             " the checks"),
+               lambda i: float(i.values.get("angular_momentum_drift", NAN))),
         Metric("flip_time_error_max", "s", "max |t_flip − t_flip,true| over the flips both show", _flip_error,
                informational="bounded by the torque_free_flips truth, on a body that flips; the other truths"
                              " have no flips to time"),
@@ -457,8 +452,11 @@ class RigidBody3D(ModelSpec):
     plot = Plot("omega_body", "ω_y in the body frame (rad/s)", index=1, feedback=("omega_body",),
                 all_components=True)
     schemes = (Scheme("semi_implicit_euler", "the slides' Euler step on Euler's equations (§1.5)"),)
-    # the orientation as a rotation (q and −q agree): the slides' turn by the new ω, as exp([ω·dt]×)
+    # the orientation as a rotation (q and −q agree): the slides' turn by the new ω, in any consistent form
     fidelity = (("final_angular_velocity", "final_quaternion"), ("omega_body", "quaternion"))
+    latitude = {key: Latitude("the turn by the new ω may be exact or a consistent first-order step (a normalised"
+                              " q + ½·dt·q ⊗ (0, ω), the polar factor of R·(1 + [ω·dt]×)): θ − c·θ³ per step,"
+                              " c ≤ 1/3", turn_form_latitude) for key in ("final_quaternion", "quaternion")}
     # -- mistake operators (pbm.mutation) --
     sites = SITES
     more_operators = _operators()
@@ -475,9 +473,11 @@ Each step: `ω ← ω + dt·I⁻¹(−ω × Iω)` (Euler's equations without tor
 orientation by the **new** ω over dt: by the rotation of angle `θ = |ω|·dt` about ω, e.g. the quaternion
 `q ← q ⊗ (cos(θ/2), sin(θ/2)·ω/|ω|)`, renormalised (start from the identity; ω is in the body frame, so the
 step multiplies on the right). ω and the orientation are compared with the lecture's scheme; the
-orientation as a rotation (q and −q are the same), so any exact form of that rotation (a matrix exponential,
-Rodrigues' formula) is the lecture's to round-off. The world angular momentum R·I·ω and the kinetic energy are
-checked too.
+orientation as a rotation (q and −q are the same). The form of the turn is yours: an exact one (a matrix
+exponential, Rodrigues' formula) is the lecture's to round-off, and a consistent first-order step (a normalised
+`q + ½·dt·q ⊗ (0, ω)`, or `R·(1 + [ω·dt]×)` re-orthonormalised by its polar factor) is accepted to within what
+it can differ, `c·(|ω|·dt)³` per step with `c ≤ 1/3`. The world angular momentum R·I·ω and the kinetic energy
+are checked too.
 
 values: `final_angular_velocity` (body frame), `final_quaternion` ((w, x, y, z), w ≥ 0) ·
 trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).

@@ -17,6 +17,7 @@ along it, once per parameters (they do not depend on dt).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -64,12 +65,68 @@ def momentum_error(request: Request, omega) -> np.ndarray:
     return np.linalg.norm(np.cross(z[:, 3:], I * w) + I * z[:, :3], axis=1)
 
 
+#: the turn by the new ω may be made exactly (θ = |ω|·dt) or by a consistent step whose angle is θ − c·θ³ + …:
+#: c = 1/12 for a normalised first-order quaternion step (2·atan(θ/2)), 1/3 for the polar factor of
+#: R·(1 + [ω·dt]×) (atan θ); the protocol allows any of them
+TURN_FORM_C = 1.0 / 3.0
+
+
+def _largest_omega(I: np.ndarray, w0: np.ndarray) -> float:
+    """max |ω| over the exact torque-free motion, rad/s: |ω|² = Σuᵢ (uᵢ = ωᵢ² ≥ 0) is largest, on the two
+    invariants ΣIᵢuᵢ = 2T and ΣIᵢ²uᵢ = |H|², at a vertex of that set (two uᵢ non-zero at most)."""
+    two_t, h2 = float(np.sum(I * w0 * w0)), float(np.sum((I * w0) ** 2))
+    best = two_t / float(np.min(I))  # valid everywhere (ΣIᵢuᵢ ≥ I_min·Σuᵢ); the vertices give the exact value
+    found = []
+    for i in range(3):
+        for j in range(i + 1, 3):
+            A = np.array([[I[i], I[j]], [I[i] ** 2, I[j] ** 2]])
+            if abs(np.linalg.det(A)) < 1e-12 * float(np.max(I)) ** 3:
+                continue
+            u = np.linalg.solve(A, [two_t, h2])
+            if np.all(u >= -1e-12 * max(two_t / float(np.min(I)), 1e-300)):
+                found.append(float(np.sum(np.maximum(u, 0.0))))
+    return math.sqrt(max(found) if found else best)
+
+
+def turn_form_angle(request: Request, steps) -> np.ndarray:
+    """How far the form of the turn can rotate the orientation after ``steps`` steps, rad: each step's rotation
+    about ω is off by at most c·θ³ (:data:`TURN_FORM_C`), θ = |ω|·dt ≤ ω_max·dt, and those rotation errors add
+    at most (R_k = R_{k−1}·E_k: the angle between two orientations is a bi-invariant distance, so conjugation by
+    the later turns keeps each error's size), so steps·c·(ω_max·dt)³ with ω_max the largest |ω| of the exact
+    motion (:func:`_largest_omega`; ×1.25: the scheme's own drift off the invariants and what is left of the
+    series)."""
+    I = np.asarray(request.params["inertia_diagonal"], dtype=float)
+    w_max = _largest_omega(I, np.asarray(request.params["omega0"], dtype=float))
+    return theory.REMAINDER_ALLOWANCE * np.asarray(steps, dtype=float) * TURN_FORM_C * (w_max * request.dt) ** 3
+
+
+def turn_form_latitude(request: Request, steps) -> np.ndarray:
+    """The fidelity allowance of a quaternion output after ``steps`` steps (``pbm.model.Latitude``): two unit
+    quaternions whose rotations are φ apart differ by at most 2·sin(φ/4) ≤ φ/2 in each component."""
+    return 0.5 * turn_form_angle(request, steps)
+
+
+def turn_form_drift(request: Request, omega) -> float:
+    """How far the form of the turn can move H = R·I·ω over the run, kg·m²/s: a step's turn off by δ ≤ c·θ³
+    about ω turns every later world H by δ about the world's image of ω̂, moving it by δ·|ω̂ × Iω|, so at most
+    c·dt³·Σ_k |ω_k|²·|ω_k × Iω_k| along the exact motion (the sum over the samples, each interval at its larger
+    end; ×1.25 as everywhere).  Small near a principal axis, where Iω ∥ ω."""
+    I = np.asarray(request.params["inertia_diagonal"], dtype=float)
+    w = omega(request.sample_times())
+    f = np.sum(w * w, axis=1) * np.linalg.norm(np.cross(w, I * w), axis=1)
+    per = np.maximum(f[:-1], f[1:]) @ np.diff(np.asarray(request.sample_steps(), dtype=float)) if len(f) > 1 else (
+        float(f[0]) * request.steps)
+    return theory.REMAINDER_ALLOWANCE * TURN_FORM_C * request.dt ** 3 * float(per)
+
+
 def momentum_drift_tolerance(request: Request, omega) -> Tolerance:
     """The bound on ``angular_momentum_drift`` (module docstring), relative to |H|."""
     I = np.asarray(request.params["inertia_diagonal"], dtype=float)
     H = float(np.linalg.norm(I * np.asarray(request.params["omega0"], dtype=float)))
     lead = float(np.max(momentum_error(request, omega))) * request.dt / H
-    return Tolerance(theory.REMAINDER_ALLOWANCE * lead + theory.roundoff(request.steps, 1.0),
+    turn = turn_form_drift(request, omega) / H
+    return Tolerance(theory.REMAINDER_ALLOWANCE * lead + turn + theory.roundoff(request.steps, 1.0),
                      f"the slides' step turns the orientation by the new ω: H = R·I·ω drifts by dt·|ψ × Iω + I·e| ="
                      f" {lead:.3g} of |H| at most (e the error of ω, ψ the orientation's, from their variational"
-                     f" equations along the exact motion) ×{theory.REMAINDER_ALLOWANCE}, plus rounding")
+                     f" equations along the exact motion) ×{theory.REMAINDER_ALLOWANCE}, plus {turn:.2g} for the form"
+                     " of the turn (exact or a consistent first-order step: θ − c·θ³ per step, c ≤ 1/3) and rounding")

@@ -33,7 +33,8 @@ Rules for writing a model
    result missing an output is an error, never a pass.
 7. Say how the report plots it (:attr:`~ModelSpec.plot`), which lecture schemes a faithful
    implementation may use (:attr:`~ModelSpec.schemes`; :attr:`~ModelSpec.course_floats` names the
-   parameters the course's own classes keep in single precision), which mistakes grading can name
+   parameters the course's own classes keep in single precision; :attr:`~ModelSpec.latitude` how far a
+   detail the slides leave open may move a fidelity key, :class:`Latitude`), which mistakes grading can name
    (the mistake operators, rule 10) and what the protocol document says about it (:attr:`~ModelSpec.doc`
    and :attr:`~ModelSpec.example`, both required).
 8. Hard-case criteria that only make sense for this model go in :attr:`~ModelSpec.hard_cases`.
@@ -234,6 +235,16 @@ class Scheme:
 
 
 @dataclass(frozen=True)
+class Latitude:
+    """A detail of a scheme the slides leave open, and how far it may move an output beyond round-off: fidelity
+    allows ``amount(request, steps)`` more on that output after ``steps`` steps (the request's sample steps, an
+    array, for a series; its number of steps for a value)."""
+
+    why: str  # "the form of the turn by the new ω (exact, or a normalised first-order step) is the student's"
+    amount: Callable[[Request, Any], Any]
+
+
+@dataclass(frozen=True)
 class DocExample:
     """The worked example of the protocol document: a scenario at a tiny size."""
 
@@ -278,6 +289,8 @@ class ModelSpec:
     plot: ClassVar[Plot | None] = None
     schemes: ClassVar[tuple[Scheme, ...]] = (Scheme("reference", "the reference implementation"),)
     fidelity: ClassVar[tuple[tuple[str, ...], tuple[str, ...]]] = ((), ())  # value keys, series keys
+    #: fidelity keys whose computation the slides leave partly open: key → how far that may move it
+    latitude: ClassVar[dict[str, Latitude]] = {}
     #: scalar parameters the course's own classes keep in single precision (param → where), e.g.
     #: CHovercraft's ``float k_d``: fidelity also accepts each lecture scheme with that parameter rounded to
     #: float32 (a 7-digit constant is not another scheme), and says so
@@ -433,6 +446,9 @@ def problems(spec: ModelSpec) -> list[str]:
     for k in (*spec.fidelity[0], *spec.fidelity[1]):
         if k not in keys:
             bad(f"fidelity key {k!r} is not an output")
+    for k in spec.latitude:
+        if k not in (*spec.fidelity[0], *spec.fidelity[1]):
+            bad(f"latitude names {k!r}, which is not a fidelity key")
     for k in spec.course_floats:
         if k not in spec.params:
             bad(f"course_floats names {k!r}, which is not a parameter")

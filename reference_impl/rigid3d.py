@@ -73,7 +73,6 @@ class RigidBody3D:
         self._world = mutation.variant("orient.product") == "swapped"
         self._old_w = mutation.variant("orient.velocity") == "old"
         self._angle = mutation.coef("orient.angle")
-        self._first_order = mutation.variant("orient.integrator") == "first_order"
 
     @property
     def w(self) -> NDArray[np.float64]:
@@ -111,9 +110,7 @@ class RigidBody3D:
             a = b = math.nan
         else:
             th = math.sqrt(th2)
-            # q ← q + ½q ⊗ (0, ω·dt), normalised, turns by 2·atan(θ/2) about ω instead of θ
-            turn = 2 * math.atan(th / 2) if self._first_order else th
-            a, b = math.sin(turn) / th, (1.0 - math.cos(turn)) / th2
+            a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
         E = (1 - b * (y * y + z * z), -a * z + b * x * y, a * y + b * x * z,
              a * z + b * x * y, 1 - b * (x * x + z * z), -a * x + b * y * z,
              -a * y + b * x * z, a * x + b * y * z, 1 - b * (x * x + y * y))
