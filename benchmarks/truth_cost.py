@@ -27,7 +27,7 @@ QUICK = CASES[:1] + CASES[3:6]
 
 def _clear() -> None:
     """Forget every kept solution, so each case is timed from nothing."""
-    for cache in (theory._DENSE, rigid_body_2d._ODE_CACHE, rigid_body_2d._E2_CACHE, rigid_body_3d_truths._E1_PERIOD):
+    for cache in (theory._DENSE, rigid_body_2d._ODE_CACHE, rigid_body_2d._E2_CACHE, rigid_body_3d_truths._ALONG):
         cache.clear()
 
 

@@ -1,10 +1,13 @@
 """Everything about a rubric that does not depend on the submission, computed once per batch.
 
-For each case: the request, the analytic truth (values, series, tolerances), the result of the
-implementation of the model's lecture scheme (its spec's ``schemes``; the reference implementation) at the
-same dt (for the fidelity check), and — for trajectory cases — each
-Euler variant's predicted error and a second request at dt/2 (for the error signature), and the
-known mistakes that would show on it.  The plan is plain picklable data, sent to every worker.
+For each case: the request, the analytic truth (values, series, tolerances), the answer of every lecture
+scheme of the model (its spec's ``schemes``; the reference implementation) at the same dt (for the fidelity
+check), for trajectory cases each Euler variant's predicted error and a second request at dt/2 (for the
+error signature), and the **mutants**: what the reference answers to the same request with one mistake
+operator applied (:mod:`pbm.mutation`), for every operator of the model and every lecture scheme, where that
+answer differs from the scheme's own.  Operators whose answers agree on every case of the rubric are one
+class (the grader cannot tell them apart here and names them together).  The plan is plain picklable data,
+sent to every worker.
 """
 
 from __future__ import annotations
@@ -19,9 +22,10 @@ from pbm import registry
 from pbm import scenario as catalog
 from pbm.errors import PbmError
 from pbm.model import Truth
-from pbm.protocol import Implementation, Request, to_jsonable
+from pbm.protocol import Implementation, Request
 
-from . import diagnosis
+from . import mutants
+from .mutants import Cause, Mutants, answer_json, public
 from .rubric import CaseSpec, Rubric
 
 
@@ -39,7 +43,8 @@ class PlannedCase:
     half_request: Request | None = None
     half_truth: Truth | None = None
     predictions: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
-    mistakes: list[dict[str, Any]] = field(default_factory=list)
+    #: mutant key ("operator@scheme") → its answer, where it differs from that scheme's answer
+    mutants: Mutants = field(default_factory=lambda: Mutants())
     public: dict[str, Any] = field(default_factory=dict)  # the scenario's published scalar and vector params
 
     @property
@@ -50,12 +55,24 @@ class PlannedCase:
     def max_points(self) -> float:
         return self.spec.points + (self.spec.fidelity_points or 0.0)
 
+    def answer_of(self, mutant: str) -> dict[str, Any]:
+        """What ``mutant`` answers here: its scheme's answer with the entries the mistake changes (all of it
+        where the mistake does not show here)."""
+        ref = self.references[mutant.rpartition("@")[2]]
+        if mutant not in self.mutants:
+            return ref
+        own = self.mutants[mutant]
+        traj = None if own["trajectory"] is None and ref["trajectory"] is None else {
+            **(ref["trajectory"] or {}), **(own["trajectory"] or {})}
+        return {"values": {**ref["values"], **own["values"]}, "trajectory": traj}
+
 
 @dataclass
 class Plan:
     rubric: Rubric
     cases: list[PlannedCase]
     digest: str
+    causes: dict[str, list[Cause]] = field(default_factory=dict)  # model → its mutant classes
 
     def requests(self) -> list[tuple[str, Request]]:
         """(case name or name + '@half', request) for everything a submission is asked."""
@@ -74,20 +91,15 @@ def _case(spec: CaseSpec, engines: dict[str, Implementation]) -> PlannedCase:
     truth = compute_truth(sc.truth, request)
     references = {}
     for scheme in model.schemes:  # every scheme the slides present for the model, computed once per batch
-        if scheme.implementation not in engines:
-            engines[scheme.implementation] = registry.get(scheme.implementation)
-        ref = engines[scheme.implementation].run(request)
-        references[scheme.name] = {"values": to_jsonable(ref.values), "trajectory": to_jsonable(ref.trajectory)}
+        ref = _engine(engines, scheme.implementation).run(request)
+        references[scheme.name] = answer_json(ref)
         for param, rounded in single_precision_requests(request):
-            ref = engines[scheme.implementation].run(rounded)
-            references[f"{scheme.name}{FLOAT32}{param}"] = {"values": to_jsonable(ref.values),
-                                                           "trajectory": to_jsonable(ref.trajectory)}
+            references[f"{scheme.name}{FLOAT32}{param}"] = answer_json(_engine(engines, scheme.implementation).run(rounded))
     reference = references[model.schemes[0].name]
     label = sc.name.replace("_", " ")
     case = PlannedCase(spec=spec, model=sc.model, label=label, title=spec.title or sc.title, checks=sc.checks,
                        request=request, truth=truth, reference=reference, references=references)
-    case.mistakes = diagnosis.predictions(request, reference["values"])
-    case.public = _public(sc)
+    case.public = public(sc)
     wants_signature = spec.signature if spec.signature is not None else not spec.hidden
     if model.signature is not None and (wants_signature or spec.hidden):
         case.predictions = model.signature.predictions(request)  # a hidden case's signature: without the order
@@ -96,6 +108,12 @@ def _case(spec: CaseSpec, engines: dict[str, Implementation]) -> PlannedCase:
         case.half_request = half
         case.half_truth = compute_truth(sc.truth, half)
     return case
+
+
+def _engine(engines: dict[str, Implementation], name: str) -> Implementation:
+    if name not in engines:
+        engines[name] = registry.get(name)
+    return engines[name]
 
 
 #: the key of a scheme's answer with a course float rounded: "semi_implicit_euler|float32:kd"
@@ -113,20 +131,9 @@ def single_precision_requests(request: Request) -> list[tuple[str, Request]]:
     return out
 
 
-def _public(sc: catalog.Scenario) -> dict[str, Any]:
-    """The scenario file's own numbers and short vectors (published with the harness): what feedback may
-    name on a hidden case ("your e is the visible cases' 0.9")."""
-    def small(v: Any) -> bool:
-        if isinstance(v, bool):
-            return False
-        if isinstance(v, (int, float)):
-            return True
-        return isinstance(v, list) and len(v) <= 4 and all(isinstance(x, (int, float)) for x in v)
-
-    return {k: v for k, v in sc.request().params.items() if small(v)}
-
-
 def build(rubric: Rubric) -> Plan:
     """The plan of ``rubric`` (bad cases are PbmErrors naming the case)."""
     engines: dict[str, Implementation] = {}
-    return Plan(rubric=rubric, cases=[_case(spec, engines) for spec in rubric.cases], digest=rubric.digest())
+    cases = [_case(spec, engines) for spec in rubric.cases]
+    return Plan(rubric=rubric, cases=cases, digest=rubric.digest(),
+                causes=mutants.compute(cases, lambda name: _engine(engines, name)))

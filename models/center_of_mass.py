@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm import mutation
+from pbm.model import DocExample, Metric, ModelSpec, ParamSpec, Shape, Tolerance, Truth, TruthCheck
 from pbm.protocol import Request
 
 from .common import positive, vec_err
@@ -31,12 +32,17 @@ def center_of_mass_truth(req: Request) -> Truth:
     # would let any answer pass for positions of 1e-300 m), plus the subnormal spacing of each term
     bound = 8 * np.finfo(float).eps * n * scale + 4 * n * np.nextafter(0.0, 1.0)
     return Truth(values={"center_of_mass": com, "total_mass": float(total)},
-                 tolerances={"com_error": Tolerance(bound, "a weighted mean in double precision: 8 ε·n·max|xᵢ|, a few"
-                                                           " ulps of the largest position per term")})
+                 tolerances={"com_error": Tolerance.of_rounding(
+                                 bound, scale, "a weighted mean in double precision: 8 ε·n·max|xᵢ|, a few ulps of the"
+                                               " largest position per term"),
+                             "total_mass_rel_error": Tolerance(2 * len(ms) * np.finfo(float).eps,
+                                                               "a sum of n doubles: n roundings, and the truth's own",
+                                                               ulps=2 * len(ms), scale=1.0)})
 
 
-def _unweighted_com(req: Request) -> dict[str, Any]:
-    return {"center_of_mass": np.mean(np.asarray(req.params["positions"], dtype=float), axis=0).tolist()}
+def _total_mass_error(i) -> float:
+    got, want = float(i.values.get("total_mass", float("nan"))), float(i.truth.values["total_mass"])
+    return abs(got - want) / want
 
 
 class CenterOfMass(ModelSpec):
@@ -50,16 +56,27 @@ class CenterOfMass(ModelSpec):
     }
     values = {"center_of_mass": Shape((3,), "m", "c = Σ mᵢcᵢ / Σ mᵢ"), "total_mass": Shape((), "kg", "Σ mᵢ")}
     truths = {"center_of_mass": center_of_mass_truth}
+    truth_checks = {"center_of_mass": TruthCheck(
+        "tests/test_model_specs_static.py::test_center_of_mass_truth_against_numpy",
+        "numpy's weighted mean of random point masses")}
     metrics = (
         Metric("com_error", "m", "|c − c_true|",
                lambda i: vec_err(i.values.get("center_of_mass"), i.truth.values["center_of_mass"]),
                value_keys=("center_of_mass",), mode="abs"),
+        Metric("total_mass_rel_error", "1", "|m − m_true| / m_true", _total_mass_error, value_keys=("total_mass",),
+               mode="rel"),
     )
     primary = None
     engine_note = "not a physics-engine model: the centre of mass is a weighted mean, Σcᵢmᵢ/Σmᵢ"
-    mistakes = (
-        Mistake("unweighted_com", "your centre of mass is the plain mean of the positions:"
-                " weight each position by its mass, c = Σ mᵢcᵢ / Σ mᵢ", _unweighted_com),
+    # -- mistake operators (pbm.mutation) --
+    sites = (
+        mutation.choice("com.weights", "the weights", "c = Σ mᵢcᵢ / Σ mᵢ: each position weighted by its mass",
+                        ("count", "with every position weighted 1 (the plain mean of the positions)")),
+        mutation.choice("com.divide", "the divisor", "c = Σ mᵢcᵢ / Σ mᵢ",
+                        ("count", "with Σ mᵢcᵢ divided by the number of masses instead of their total"),
+                        ("none", "with Σ mᵢcᵢ not divided by Σ mᵢ (a total, not the centre)")),
+        mutation.choice("com.sum", "the sum Σ mᵢcᵢ", "c = Σ mᵢcᵢ / Σ mᵢ over every mass",
+                        ("last", "with only the last mass's mᵢcᵢ (the sum overwritten instead of added to)")),
     )
     example = DocExample("center_of_mass", None, None)
     doc = """\
@@ -79,9 +96,9 @@ params: `positions` (list of 3-vectors, m), `masses` (kg). values: `center_of_ma
             raise ValueError(f"positions[{bad[0]}] must be a 3-vector (m)")
         total = sum(Fraction(float(m)) for m in params["masses"])
         if total > Fraction(np.finfo(float).max):
-            raise ValueError(f"the masses sum to {Decimal(total.numerator) / total.denominator:.4g} kg, beyond the largest double"
-                             f" ({np.finfo(float).max:.4g}): total_mass = Σ mᵢ cannot be represented (the centre of"
-                             " mass, a weighted mean, could)")
+            raise ValueError(f"the masses sum to {Decimal(total.numerator) / total.denominator:.4g} kg, beyond the"
+                             f" largest double ({np.finfo(float).max:.4g}): total_mass = Σ mᵢ cannot be represented"
+                             " (the centre of mass, a weighted mean, could)")
 
 
 SPEC = CenterOfMass()

@@ -9,11 +9,10 @@ from __future__ import annotations
 import numpy as np
 
 from comparisons import theory
+from pbm import mutation
 from pbm.model import (
-    Constant,
     DocExample,
     Metric,
-    Mistake,
     ModelSpec,
     ParamSpec,
     Plot,
@@ -22,10 +21,25 @@ from pbm.model import (
     Signature,
     Tolerance,
     Truth,
+    TruthCheck,
 )
 from pbm.protocol import Request
 
-from .common import arr, final_error, gravity_constants, positive, series_error
+from .common import (
+    EULER_SITES,
+    GRAVITY,
+    GRAVITY_WRITTEN,
+    KINEMATIC_SITES,
+    RUN_SITES,
+    SAMPLE_TIMES,
+    SAMPLES_JUDGED_ONE_BY_ONE,
+    START,
+    START_WRITTEN,
+    arr,
+    final_error,
+    positive,
+    series_error,
+)
 
 VEC3 = (3,)
 
@@ -44,19 +58,21 @@ def parabola_truth(req: Request) -> Truth:
     g = float(np.linalg.norm(p["g"]))
     T = req.duration
     scale = float(np.abs(x).max() + np.abs(v).max())
-    tol_pos = 0.5 * g * T * req.dt * (1 + 1e-9) + theory.roundoff(req.steps, scale)
-    why = "semi-implicit Euler on constant acceleration is exactly ½|g|·t·dt off the parabola (comparisons.theory)"
+    rounding, per = theory.roundoff(req.steps, scale), max(scale, 1.0)  # its allowance: ulps of per
+    method = 0.5 * g * T * req.dt * (1 + 1e-9)
+    why = "semi-implicit Euler on constant acceleration is exactly ½|g|·t·dt off the parabola"
     # each sample's own bound: ½|g|·t·dt at its time t, and the rounding of the k steps taken so far
-    rounding = np.array([theory.roundoff(k, scale) for k in req.sample_steps()])
+    so_far = np.array([theory.roundoff(k, scale) for k in req.sample_steps()])
     return Truth(
         values={"final_position": x[-1].tolist(), "final_velocity": v[-1].tolist()},
         series={"position": x, "velocity": v},
-        sample_bounds={"position": 0.5 * g * t * req.dt * (1 + 1e-9) + rounding, "velocity": rounding},
+        sample_bounds={"position": 0.5 * g * t * req.dt * (1 + 1e-9) + so_far, "velocity": so_far},
         tolerances={
-            "position_error_final": Tolerance(tol_pos, why),
-            "position_error_max": Tolerance(tol_pos, why + "; largest at the final time"),
-            "velocity_error_final": Tolerance(theory.roundoff(req.steps, scale),
-                                              "the velocity update is exact for constant acceleration: rounding only"),
+            "position_error_final": Tolerance.of_rounding(rounding, per, why, method=method),
+            "position_error_max": Tolerance.of_rounding(rounding, per, why + "; largest at the final time",
+                                                        method=method),
+            "velocity_error_final": Tolerance.of_rounding(
+                rounding, per, "the velocity update is exact for constant acceleration: rounding only"),
             "v2_relation_error_max": v2_relation_tolerance(req, x, v),
         })
 
@@ -76,10 +92,12 @@ def v2_relation_tolerance(req: Request, x: np.ndarray, v: np.ndarray) -> Toleran
     vmax = float(np.linalg.norm(v, axis=1).max())
     reach = float(np.linalg.norm(x - np.asarray(req.params["x0"], dtype=float), axis=1).max())
     rounding = 2 * (vmax + G) * theory.roundoff(req.steps, scale) + 16 * np.finfo(float).eps * (vmax**2 + G * reach)
-    return Tolerance(G * G * T * req.dt * (1 + 1e-9) + rounding,
-                     "|v|² − |v₀|² − 2g·(x − x₀) is 0 on the parabola (the slides' kinematic closed form, §1.2) and"
-                     " exactly −|g|²·t·dt for semi-implicit Euler (§1.3: each step adds h²|g|² − 2h²|g|²),"
-                     " largest at the final time; plus rounding (2(|v| + |g|) × the run's rounding allowance)")
+    return Tolerance.of_rounding(
+        rounding, vmax**2 + G * reach + (vmax + G) * max(scale, 1.0),
+        "|v|² − |v₀|² − 2g·(x − x₀) is 0 on the parabola (the slides' kinematic closed form, §1.2) and"
+        " exactly −|g|²·t·dt for semi-implicit Euler (§1.3: each step adds h²|g|² − 2h²|g|²),"
+        " largest at the final time; plus rounding (2(|v| + |g|) × the run's rounding allowance)",
+        method=G * G * T * req.dt * (1 + 1e-9))
 
 
 def v2_relation_error(i) -> float:
@@ -103,22 +121,6 @@ def scheme_predictions(req: Request) -> dict[str, dict[str, np.ndarray]]:
             for scheme, (cx, _cv) in theory.SCHEMES.items()}
 
 
-def semi_implicit(req: Request, g: list[float]) -> dict:
-    """The slides' semi-implicit Euler under the gravity ``g`` (values only)."""
-    x, v, dt = [float(c) for c in req.params["x0"]], [float(c) for c in req.params["v0"]], req.dt
-    for _ in range(req.steps):
-        v = [v[0] + g[0] * dt, v[1] + g[1] * dt, v[2] + g[2] * dt]
-        x = [x[0] + v[0] * dt, x[1] + v[1] * dt, x[2] + v[2] * dt]
-    return {"final_position": x, "final_velocity": v}
-
-
-def _single_g(req: Request) -> dict:
-    """Semi-implicit Euler with g rounded to single precision (nothing where that is exact)."""
-    g = [float(c) for c in req.params["g"]]
-    g32 = [float(np.float32(c)) for c in g]
-    return {} if g32 == g else semi_implicit(req, g32)
-
-
 class Particle(ModelSpec):
     name = "particle"
     title = "A particle under gravity: kinematics and semi-implicit Euler (§1.2–1.3)"
@@ -137,11 +139,14 @@ class Particle(ModelSpec):
                   "position": Shape(("k", 3), "m", "position at each sample"),
                   "velocity": Shape(("k", 3), "m/s", "velocity at each sample")}
     truths = {"parabola": parabola_truth}
+    truth_checks = {"parabola": TruthCheck(
+        "tests/test_truths_independent.py::test_parabola_against_exact_rationals_and_an_ode_solution",
+        "exact rational arithmetic of s₀ + v₀t + ½gt², and a DOP853 solution of x'' = g")}
     metrics = (
         final_error("position", "m", "x"),
         final_error("velocity", "m/s", "v"),
         series_error("position", "m", "x"),
-        series_error("velocity", "m/s", "v"),
+        series_error("velocity", "m/s", "v", informational=SAMPLES_JUDGED_ONE_BY_ONE),
         Metric("v2_relation_error_max", "m^2/s^2", "max over the samples of | |v|² − |v₀|² − 2g·(x − x₀) |: the"
                " slides' v₂² = v₁² + 2g·(s₂ − s₁) along the implementation's own trajectory", v2_relation_error),
     )
@@ -153,9 +158,17 @@ class Particle(ModelSpec):
                       "reference:kinematic"))
     fidelity = (("final_position", "final_velocity"), ("position", "velocity"))
     signature = Signature(("position", "velocity"), scheme_predictions)
-    mistakes = (Mistake("single_precision_g", "your motion matches the slides' semi-implicit Euler with g rounded to"
-                        " single precision (a float g): a constant stored in single precision keeps 7 digits: use"
-                        " double", _single_g),)
+    # -- mistake operators (pbm.mutation) --
+    sites = EULER_SITES + KINEMATIC_SITES + RUN_SITES
+    constants = {**GRAVITY, **START}
+    more_operators = (mutation.Operator(
+        "gravity_over_mass", "particle", "your answers match the lecture's computation with g divided by the mass: g"
+        " is already the acceleration (v ← v + g·dt); the mass does not change the motion",
+        "your answers match the lecture's computation with g divided by the mass: g is already the acceleration"
+        " (v ← v + g·dt); the mass does not change the motion",
+        params=lambda p: None if p["mass"] == 1 else {**p, "g": [c / p["mass"] for c in p["g"]]}, family="derived"),)
+    constants_written = GRAVITY_WRITTEN + START_WRITTEN
+    informational = SAMPLE_TIMES
     example = DocExample("free_fall", 1e-3, 3e-3)
     doc = """\
 ### `particle` — free fall and projectile (§1.2, §1.3)
@@ -168,23 +181,6 @@ too. (Updating x with the old v is explicit Euler: the grader recognises it from
 
 values: `final_position`, `final_velocity` · trajectory: `t`, `position` (k × 3), `velocity` (k × 3).
 """
-
-    def constants(self, request: Request, values, trajectory) -> list[Constant]:
-        """g from the slope of the velocity, (v(T) − v(0))/T: every scheme the slides name (and any
-        Runge–Kutta method) integrates v' = g exactly, so the slope is g up to the rounding of v(T) and
-        v(0) — twice the velocity's rounding allowance 4 ε·steps·scale, over T."""
-        p, T = request.params, request.duration
-        x, v = parabola(p["x0"], p["v0"], p["g"], request.sample_times())
-        scale = float(np.abs(x).max() + np.abs(v).max())
-        vel = arr((trajectory or {}).get("velocity", []))
-        if vel.shape == (len(request.sample_steps()), 3):
-            slope, source = (vel[-1] - vel[0]) / T, "from the slope of your velocity"
-        else:
-            slope, source = (arr(values["final_velocity"]) - arr(p["v0"])) / T, "from your final velocity"
-        tol = 2 * theory.roundoff(request.steps, scale) / T
-        why = ("the velocity update is exact for constant g (semi-implicit, explicit Euler, any Runge–Kutta"
-               " method): 2 × the velocity's rounding allowance 4 ε·steps·scale, over T")
-        return gravity_constants(slope, p["g"], tol, why, source)
 
 
 SPEC = Particle()

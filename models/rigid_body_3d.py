@@ -5,8 +5,7 @@ solution (:mod:`comparisons.elliptic`, accurate up to the separatrix) where ther
 moments, not a steady spin: :func:`elliptic_why_not`), else the ODE by DOP853 at rtol 1e-12
 (:class:`OdeMotion`); kinetic energy and the world angular momentum are constant.  Near the middle axis the
 lecture scheme's motion is judged as far as its first-order error theory reaches (:mod:`models.rigid_body_3d_truths`).
-The body is the scenario's uniform box; its inertia is derived once by the harness.  Grading reads the
-ratios of the moments back from an answer's ω (:mod:`models.rigid_body_3d_constants`).
+The body is the scenario's uniform box; its inertia is derived once by the harness.
 """
 
 from __future__ import annotations
@@ -19,9 +18,10 @@ import numpy as np
 
 from comparisons import elliptic, theory
 from comparisons.criteria import criterion, num, traj_array
+from pbm import mutation
 from pbm.model import (
-    Constant,
     DocExample,
+    Latitude,
     Metric,
     ModelSpec,
     ParamSpec,
@@ -30,11 +30,14 @@ from pbm.model import (
     Shape,
     Tolerance,
     Truth,
+    TruthCheck,
 )
 from pbm.protocol import Request, Result
 
 from .common import (
     NAN,
+    RUN_SITES,
+    SAMPLE_TIMES,
     arr,
     first_order_sample_bounds,
     first_order_tolerance,
@@ -43,13 +46,14 @@ from .common import (
     series_err,
     vec_err,
 )
-from .rigid_body_3d_constants import read_ratios
+from .rigid_body_3d_momentum import momentum_drift_tolerance, turn_form_latitude
 from .rigid_body_3d_truths import (  # noqa: F401 - the truths, importable from the model's module
     OdeMotion,
     elliptic_why_not,
     euler_rhs,
     first_order_energy_gain,
     judged_until,
+    motion,
     torque_free,
     torque_free_flips,
     torque_free_ode,
@@ -196,6 +200,72 @@ def flip_times(hc, request, rec, traj):
     return out, m
 
 
+# -- grading: the mistake operators (pbm.mutation) ------------------------------------------------------------
+
+SITES = (
+    mutation.order("euler.gyro", "the cross product ω × I·ω", "I·α = τ − ω × I·ω (Euler's equations)"),
+    mutation.term("euler.gyro_term", "the gyroscopic term ω × I·ω", "I·α = τ − ω × I·ω",
+                  ops=("dropped", "doubled", "halved")),
+    mutation.choice("euler.inverse", "I⁻¹", "α = I⁻¹·(τ − ω × I·ω): each component divided by its moment Iᵢ",
+                    ("dropped", "without dividing by the moments (α = τ − ω × I·ω)"),
+                    ("times", "with the torque multiplied by the moments instead of divided (α = I·(τ − ω × I·ω))"),
+                    *((order, "with α₁, α₂, α₃ divided by " + ", ".join(f"I{'₁₂₃'[int(i)]}" for i in order)
+                       + " (the moments mixed up)") for order in ("021", "102", "120", "201", "210"))),
+    mutation.choice("euler.update", "the update of ω", "ω ← ω + dt·α with α from the ω before the step, all three"
+                    " components together", ("in_place", ("with ω₁, ω₂, ω₃ updated one after another in place, each"
+                                             " from the components already updated"))),
+    mutation.order("orient.product", "the orientation product", "q ← q ⊗ Δq (R ← R·exp([ω·dt]×)): ω is in the"
+                   " body frame, so Δq multiplies on the right"),
+    mutation.choice("orient.velocity", "the ω that turns the orientation", "turn the orientation by the new ω,"
+                    " after its update", ("old", "with the orientation turned by the ω from before the step")),
+    mutation.term("orient.angle", "the rotation angle |ω|·dt of each step",
+                  "Δq = (cos(θ/2), sin(θ/2)·ω/|ω|) with θ = |ω|·dt", ops=("doubled", "halved")),
+    *RUN_SITES,
+)
+
+
+def _box_swapped(i: int, j: int):
+    """The box's moments m(b² + c²)/12, … computed with edges i and j exchanged (a derived input)."""
+    def change(params: dict) -> dict | None:
+        size = list(params["size"])
+        if size[i] == size[j]:
+            return None
+        size[i], size[j] = size[j], size[i]
+        a, b, c = size
+        m = params["mass"]
+        return {**params, "inertia_diagonal": [m * (b * b + c * c) / 12, m * (a * a + c * c) / 12,
+                                               m * (a * a + b * b) / 12]}
+    return change
+
+
+def _quaternion_as(convert):
+    """Every reported quaternion (w, x, y, z) turned into another convention by ``convert``."""
+    def answer(_params: dict, values: dict, trajectory: dict | None) -> tuple[dict, dict | None]:
+        v = {**values, "final_quaternion": convert(values["final_quaternion"])}
+        t = None if trajectory is None else {**trajectory, "quaternion": [convert(q) for q in trajectory["quaternion"]]}
+        return v, t
+    return answer
+
+
+def _operators() -> tuple[mutation.Operator, ...]:
+    axes = "xyz"
+    out = []
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        text = (f"your answers match Euler's equations with the box's moments computed with its {axes[i]} and"
+                f" {axes[j]} edges exchanged: I_xx = m(b² + c²)/12, I_yy = m(a² + c²)/12, I_zz = m(a² + b²)/12 for"
+                " edges a, b, c along x, y, z (or use the request's inertia_diagonal)")
+        out.append(mutation.Operator(f"box.edges_{axes[i]}{axes[j]}", "rigid_body_3d", text, text,
+                                     params=_box_swapped(i, j), family="derived"))
+    for key, convert, words in (
+            ("xyzw", lambda q: [q[1], q[2], q[3], q[0]], "in the order (x, y, z, w)"),
+            ("conjugate", lambda q: [q[0], -q[1], -q[2], -q[3]], "conjugated (the world → body rotation)")):
+        text = (f"your orientations are the right ones {words}: the protocol asks the body → world rotation as"
+                " (w, x, y, z)")
+        out.append(mutation.Operator(f"quaternion.{key}", "rigid_body_3d", text, text,
+                                     answer=_quaternion_as(convert), family="convention"))
+    return tuple(out)
+
+
 class RigidBody3D(ModelSpec):
     name = "rigid_body_3d"
     title = "Torque-free rotation in 3D (§1.5)"
@@ -211,32 +281,53 @@ class RigidBody3D(ModelSpec):
                                       required=False, hidden=True),
     }
     values = {"final_angular_velocity": Shape(VEC3, "rad/s", "ω in the body frame after the last step"),
-              "final_quaternion": Shape((4,), "1", "orientation (w, x, y, z), unit length")}
+              "final_quaternion": Shape((4,), "1", "orientation (w, x, y, z), unit length", kind="quaternion")}
     trajectory = {"t": Shape(("k",), "s", "sample times"),
                   "omega_body": Shape(("k", 3), "rad/s", "ω (body frame) at each sample"),
-                  "quaternion": Shape(("k", 4), "1", "orientation (w, x, y, z) at each sample")}
+                  "quaternion": Shape(("k", 4), "1", "orientation (w, x, y, z) at each sample", kind="quaternion")}
     truths = {"torque_free": torque_free, "torque_free_flips": torque_free_flips, "torque_free_ode": torque_free_ode}
+    truth_checks = {
+        "torque_free": TruthCheck(
+            "tests/test_truths.py::test_elliptic_solution_matches_a_tight_ode_solve_and_conserves",
+            "a DOP853 solution of Euler's equations at rtol 1e-12"),
+        "torque_free_flips": TruthCheck(
+            "tests/test_truths_independent.py::test_flip_times_against_a_tight_ode_solution",
+            "the sign changes of the middle axis's ω in a DOP853 solution at rtol 1e-12"),
+        "torque_free_ode": TruthCheck(
+            "tests/test_truths_everywhere.py::test_rigid_body_truths_against_an_independent_integration",
+            "a Radau or LSODA solution at rtol 1e-10, over draws of every documented parameter"),
+    }
     general_truth = "torque_free_ode"
     metrics = (
         Metric("omega_error_final", "rad/s", "|ω_body − ω_true| at the final time",
                lambda i: vec_err(i.values.get("final_angular_velocity"), i.truth.values["final_angular_velocity"]),
-               value_keys=("final_angular_velocity",)),
+               value_keys=("final_angular_velocity",),
+               informational="ω at the final time, shown for reading: omega_error_max bounds every sample, the"
+                             " last one included"),
         Metric("omega_error_max", "rad/s", "max over the samples of |ω_body − ω_true| (up to the truth's"
-               " judged_until where it has one)",
-               _omega_error_max, series="omega_body"),
+               " judged_until where it has one)", _omega_error_max, series="omega_body"),
         Metric("kinetic_energy_drift", "1", "max over the run of |T(t) − T(0)| / T(0)",
                lambda i: float(i.values.get("kinetic_energy_drift", NAN))),
         Metric("angular_momentum_drift", "1", "max over the run of |H(t) − H(0)| / |H(0)| (world frame)",
                lambda i: float(i.values.get("angular_momentum_drift", NAN))),
         Metric("flip_time_error_max", "s", "max |t_flip − t_flip,true| over the flips both show (up to the"
-               " truth's judged_until where it has one)", _flip_error),
+               " truth's judged_until where it has one)", _flip_error,
+               informational="bounded by the torque_free_flips truth, on a body that flips; the other truths"
+                             " have no flips to time"),
     )
     primary = ("omega_error_max", 1e-3)
     plot = Plot("omega_body", "ω_y in the body frame (rad/s)", index=1, feedback=("omega_body",),
                 all_components=True)
     schemes = (Scheme("semi_implicit_euler", "the slides' Euler step on Euler's equations (§1.5)"),)
-    # the orientation is free (matrix, quaternion, …): only ω, which Euler's equations fix, is compared
-    fidelity = (("final_angular_velocity",), ("omega_body",))
+    # the orientation as a rotation (q and −q agree): the slides' turn by the new ω, in any consistent form
+    fidelity = (("final_angular_velocity", "final_quaternion"), ("omega_body", "quaternion"))
+    latitude = {key: Latitude("the turn by the new ω may be exact or a consistent first-order step (a normalised"
+                              " q + ½·dt·q ⊗ (0, ω), the polar factor of R·(1 + [ω·dt]×)): θ − c·θ³ per step,"
+                              " c ≤ 1/3", turn_form_latitude) for key in ("final_quaternion", "quaternion")}
+    # -- mistake operators (pbm.mutation) --
+    sites = SITES
+    more_operators = _operators()
+    informational = SAMPLE_TIMES
     hard_cases = {"bounded_rotation": bounded_rotation, "conservation": conservation, "flip_times": flip_times}
     example = DocExample("torque_free_stable", 1e-3, 2e-3)
     doc = """\
@@ -246,9 +337,14 @@ params: `inertia_diagonal` (principal moments I₁, I₂, I₃, kg·m², compute
 `omega0` (body frame, rad/s), and `mass`, `size` (the box they come from).
 
 Each step: `ω ← ω + dt·I⁻¹(−ω × Iω)` (Euler's equations without torque, body frame), then turn the
-orientation by the **new** ω over dt (e.g. the quaternion `q ← q ⊗ (cos(θ/2), sin(θ/2)·ω/|ω|)` with
-`θ = |ω|·dt`, renormalised; start from the identity). Only ω is compared with the lecture's scheme; the
-orientation may be integrated any reasonable way.
+orientation by the **new** ω over dt: by the rotation of angle `θ = |ω|·dt` about ω, e.g. the quaternion
+`q ← q ⊗ (cos(θ/2), sin(θ/2)·ω/|ω|)`, renormalised (start from the identity; ω is in the body frame, so the
+step multiplies on the right). ω and the orientation are compared with the lecture's scheme; the
+orientation as a rotation (q and −q are the same). The form of the turn is yours: an exact one (a matrix
+exponential, Rodrigues' formula) is the lecture's to round-off, and a consistent first-order step (a normalised
+`q + ½·dt·q ⊗ (0, ω)`, or `R·(1 + [ω·dt]×)` re-orthonormalised by its polar factor) is accepted to within what
+it can differ, `c·(|ω|·dt)³` per step with `c ≤ 1/3`. The world angular momentum R·I·ω and the kinetic energy
+are checked too.
 
 values: `final_angular_velocity` (body frame), `final_quaternion` ((w, x, y, z), w ≥ 0) ·
 trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).
@@ -274,15 +370,15 @@ trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).
             raise ValueError(f"omega0 must set the box spinning: its kinetic energy ½Σ Iᵢωᵢ² = {energy:.3g} J is"
                              " not a normal number, and the energy and momentum drifts are relative to it")
 
-    def truth_cost(self, truth: str, request: Request) -> tuple[float, str]:
-        """The variational equation's time (:func:`models.rigid_body_3d_truths.truth_cost`)."""
-        general = truth == self.general_truth or self.why_not(truth, request) is not None
-        return truth_cost(request, general)
-
     def why_not(self, truth: str, request: Request) -> str | None:
         if truth in ("torque_free", "torque_free_flips"):
             return elliptic_why_not(request.params["inertia_diagonal"], request.params["omega0"])
         return None
+
+    def truth_cost(self, truth: str, request: Request) -> tuple[float, str]:
+        """The variational equations' time (:func:`models.rigid_body_3d_truths.truth_cost`)."""
+        general = truth == self.general_truth or self.why_not(truth, request) is not None
+        return truth_cost(request, general)
 
     def truth_used(self, name: str, request: Request) -> str:
         if name == "torque_free_flips" and self.why_not(name, request) is not None:
@@ -291,20 +387,17 @@ trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).
 
     def truth(self, name: str, request: Request) -> Truth:
         """As :meth:`ModelSpec.truth`; where the elliptic solution does not apply, ``torque_free_flips`` keeps
-        its flip-time tolerance, computed on the ODE's motion."""
+        its flip-time tolerance, computed on the ODE's motion.  Every torque-free truth bounds the world
+        angular momentum's drift (:mod:`models.rigid_body_3d_momentum`)."""
         why = self.why_not(name, request) if name == "torque_free_flips" else None
         if why is None:
-            return super().truth(name, request)
-        tr = torque_free_flips(request, general=True)
-        tr.notes.insert(0, f"{name} does not apply here ({why}): the ODE's motion instead")
+            tr = super().truth(name, request)
+        else:
+            tr = torque_free_flips(request, general=True)
+            tr.notes.insert(0, f"{name} does not apply here ({why}): the ODE's motion instead")
+        exact = motion(request, self.why_not("torque_free", request) is not None)
+        tr.tolerances["angular_momentum_drift"] = momentum_drift_tolerance(request, exact)
         return tr
-
-    def constants(self, request: Request, values, trajectory) -> list[Constant]:
-        """The moments' ratios kᵢ = (I_j − I_k)/Iᵢ that the answer's ω follows (the moments' scale does not
-        show in torque-free ω): the least-squares fit of each sample interval's change of ω to Euler's
-        equations, within a bound derived from the lecture step's exact update
-        (:mod:`models.rigid_body_3d_constants`)."""
-        return read_ratios(request, trajectory)
 
     def derived_values(self, request: Request, result: Result) -> dict[str, Any]:
         traj = result.trajectory

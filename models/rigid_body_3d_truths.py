@@ -253,7 +253,7 @@ def judged_until(sol, inertia: np.ndarray, dt: float, t_end: float) -> tuple[flo
     return t_star, why
 
 
-_E1_PERIOD: dict[str, tuple] = {}
+_ALONG: dict[tuple, tuple] = {}
 
 
 def _periods(sol, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -273,50 +273,65 @@ def _periods(sol, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return n, s
 
 
-def leading_error(req: Request, sol, t: np.ndarray, general: bool) -> np.ndarray:
-    """e₁ of the lecture scheme (explicit Euler on ω: local error −½ω̈dt²) at the times t, carried along the
-    exact motion ``sol`` (kept per parameters for every dt).
+def linear_along(sol, inertia: np.ndarray, t: np.ndarray, key: tuple, A, b, n: int) -> np.ndarray:
+    """z(t) (k × n) of a linear equation z' = A(u)·z + b(u), z(0) = 0, carried along the exact motion ``sol``
+    in the units of the spin: u(τ) = ω(τ/S)/S, τ = S·t, S = |ω₀|max (:func:`_scales`), so that the solver sees
+    numbers of order one whatever the spin (one of 1e42 rad/s has a period of 1e-42 s); A(u) and b(u) are the
+    equation's in those units, the caller scales z back.  Kept per ``key`` for every dt.
 
-    ω(t) repeats every P = 4K/|λ|, and with it the variational equation e' = J(ω)e − ½J(ω)ω̇: so
-    e₁(nP + s) = Φ(s)·e₁(nP) + e₁(s) (Φ its fundamental matrix from 0) and e₁((n + 1)P) = M·e₁(nP) + e₁(P),
-    M = Φ(P), summed by powers of the affine map [[M, e₁(P)], [0, 1]]: one period is integrated, whatever the
-    run's length (its cost is bounded), the rest is linear algebra.
-
-    Solved in the units of the spin, as the ODE truth is (:class:`OdeMotion`): with S = |ω₀|max, u(τ) =
-    ω(τ/S)/S solves the same equations from ω₀/S and ẽ(τ) = e₁(τ/S)/S² the same variational equation, so
-    the solver sees numbers of order one whatever the spin (a spin of 1e42 rad/s, a period of 1e-42 s, took
-    DOP853 1.5e5 steps in seconds)."""
-    p = req.params
-    I = np.asarray(p["inertia_diagonal"], dtype=float)
-    S = _scales(sol, I)[0]
-    unit = lambda tau: sol.omega_at(tau / S) / S  # noqa: E731 - u(τ)
-    f, jac = euler_rhs(I), euler_jacobian(I)
-    period = 4 * sol.K / abs(sol.lam) if not general and math.isfinite(sol.K) else math.inf
+    Where ω repeats within the run (P = 4K/|λ|), so do A and b: z(nP + s) = Φ(s)·z(nP) + z(s), Φ the
+    fundamental matrix from 0, and z((n + 1)P) = M·z(nP) + z(P), M = Φ(P), summed by powers of the affine map
+    [[M, z(P)], [0, 1]] — one period is integrated, whatever the run's length (the truth's cost is bounded),
+    the rest is linear algebra."""
+    S = _scales(sol, inertia)[0]
+    K = getattr(sol, "K", math.inf)
+    period = 4 * K / abs(sol.lam) if math.isfinite(K) else math.inf
+    t = np.asarray(t, dtype=float)
     if period >= float(t[-1]):
-        return S * S * theory.leading_error(f, np.asarray(p["omega0"], dtype=float) / S, S * t, n_pos=0,
-                                            velocity_only=True, cache_key=("torque_free", general, params_key(p)),
-                                            motion=unit, jac=jac)
-    key = params_key(p)
-    if key not in _E1_PERIOD:
+        cached = _ALONG.get(key)
+        if cached is None or cached[0] < float(t[-1]):
+            dense, _ = theory.solve_piece(lambda tau, z: A(sol.omega_at(tau / S) / S) @ z + b(sol.omega_at(tau / S) / S),
+                                          0.0, S * float(t[-1]), np.zeros(n), "DOP853", rtol=1e-10, atol=1e-12,
+                                          what="a variational equation along the motion")
+            cached = _ALONG[key] = (float(t[-1]), dense)
+        return cached[1](S * t).T
+    pkey = (*key, "period")
+    if pkey not in _ALONG:
         def rhs(tau, z):
-            w = unit(tau)
-            J = jac(tau, w)
-            return np.concatenate([(J @ z[:9].reshape(3, 3)).ravel(), J @ z[9:] - 0.5 * J @ f(tau, w)])
+            u = sol.omega_at(tau / S) / S
+            Au = A(u)
+            return np.concatenate([(Au @ z[:n * n].reshape(n, n)).ravel(), Au @ z[n * n:] + b(u)])
 
-        dense, end = theory.solve_piece(rhs, 0.0, S * period, np.concatenate([np.eye(3).ravel(), np.zeros(3)]),
-                                        "DOP853", rtol=1e-10, atol=1e-12, what="the variational equation for e₁")
-        affine = np.eye(4)
-        affine[:3, :3], affine[:3, 3] = end[:9].reshape(3, 3), end[9:]
-        _E1_PERIOD[key] = (dense, affine)
-    dense, affine = _E1_PERIOD[key]
-    n, s = _periods(sol, t)
-    z = dense(S * s).T  # (k, 12): Φ(s) and ẽ(S·s)
-    out = np.empty((len(t), 3))
-    for k in np.unique(n):
-        rows = n == k
-        e_np = np.linalg.matrix_power(affine, int(k))[:3, 3]
-        out[rows] = np.einsum("kij,j->ki", z[rows, :9].reshape(-1, 3, 3), e_np) + z[rows, 9:]
-    return S * S * out
+        dense, end = theory.solve_piece(rhs, 0.0, S * period, np.concatenate([np.eye(n).ravel(), np.zeros(n)]),
+                                        "DOP853", rtol=1e-10, atol=1e-12, what="a variational equation along the motion")
+        affine = np.eye(n + 1)
+        affine[:n, :n], affine[:n, n] = end[:n * n].reshape(n, n), end[n * n:]
+        _ALONG[pkey] = (dense, affine)
+    dense, affine = _ALONG[pkey]
+    periods, s = _periods(sol, t)
+    z = dense(S * s).T  # Φ(s) and z(s) for each t
+    out = np.empty((len(t), n))
+    for k in np.unique(periods):
+        rows = periods == k
+        z_np = np.linalg.matrix_power(affine, int(k))[:n, n]
+        out[rows] = np.einsum("kij,j->ki", z[rows, :n * n].reshape(-1, n, n), z_np) + z[rows, n * n:]
+    return out
+
+
+def leading_error(req: Request, sol, t: np.ndarray, general: bool) -> np.ndarray:
+    """e₁ of the lecture scheme (explicit Euler on ω: local error −½ω̈dt², e' = J(ω)e − ½J(ω)ω̇) at the times
+    t, along the exact motion ``sol`` (:func:`linear_along`: in the spin's units e = S²·ẽ)."""
+    I = np.asarray(req.params["inertia_diagonal"], dtype=float)
+    f, jac = euler_rhs(I), euler_jacobian(I)
+    S = _scales(sol, I)[0]
+
+    def A(u):
+        return jac(0.0, u)
+
+    def b(u):
+        return -0.5 * jac(0.0, u) @ f(0.0, u)
+
+    return S * S * linear_along(sol, I, t, ("e1", general, params_key(req.params)), A, b, 3)
 
 
 #: the truth's seconds per radian of ω's motion, |ω|max·t, that its ODEs resolve (1.2 to 2.9 ms measured on a
@@ -389,10 +404,13 @@ def torque_free(req: Request, general: bool = False) -> Truth:
         sample_bounds={"omega_body": bounds},
         tolerances={
             "omega_error_max": omega_tol,
-            "kinetic_energy_drift": Tolerance(
-                theory.REMAINDER_ALLOWANCE * drift_bound + theory.roundoff(req.steps, 1.0),
+            # the bound takes δω at its largest and along Iω; near a steady spin the drift is of second order
+            # in the wobble, and the slides' scheme uses a fiftieth of it (torque_free_stable): a reach of 0.01
+            "kinetic_energy_drift": Tolerance.of_rounding(
+                theory.roundoff(req.steps, 1.0), 1.0,
                 "relative energy drift ≤ 2|H|·|δω|/(2T), with |δω| the leading ω error of a first-order method"
-                + ("" if why is None else f" up to {t_star:.6g} s, then (dt/2T)·max ω̇ᵀIω̇ per second")),
+                + ("" if why is None else f" up to {t_star:.6g} s, then (dt/2T)·max ω̇ᵀIω̇ per second"),
+                method=theory.REMAINDER_ALLOWANCE * drift_bound, reach=0.01),
         },
         notes=notes)
 
@@ -429,11 +447,13 @@ def torque_free_flips(req: Request, general: bool = False) -> Truth:
         wpp_max = float(np.max(np.abs(k[mid] * (wd[:, j] * w[:, kk] + w[:, j] * wd[:, kk]))))
         h = req.dt * req.sample_stride
         bound = float(np.max(theory.REMAINDER_ALLOWANCE * req.dt * e1_f / slope + h * h * wpp_max / (8 * slope)))
+        # δω_mid is bounded by |e₁| of all three components: the slides' scheme moves a crossing by about
+        # half of it (hard_intermediate_axis: 0.4), a reach of 0.2
         tr.tolerances["flip_time_error_max"] = Tolerance(
             bound, "a crossing moves by |δω_mid|/|ω̇_mid| ≤ dt|e₁(t_f)|/|ω̇_mid(t_f)| (×1.25), plus h²·max|ω̈|/(8|ω̇|)"
                    " for locating it between samples h apart (models.rigid_body_3d_truths)"
                    + ("" if "judged_until" not in tr.values else
-                      f", over the flips up to {tr.values['judged_until']:.6g} s"))
+                      f", over the flips up to {tr.values['judged_until']:.6g} s"), reach=0.2)
     tr.notes.append("torque_free_flips: the torque-free truth with a flip-time tolerance")
     return tr
 

@@ -13,12 +13,25 @@ from decimal import Decimal, localcontext
 from typing import Any
 
 from comparisons.criteria import criterion, num
-from pbm.model import DocExample, Metric, Mistake, ModelSpec, ParamSpec, Shape, Tolerance, Truth
+from pbm import mutation
+from pbm.model import (
+    EPS,
+    DocExample,
+    Metric,
+    ModelSpec,
+    ParamSpec,
+    Shape,
+    Tolerance,
+    Truth,
+    TruthCheck,
+)
 from pbm.protocol import Request
 
 from .common import NAN, positive
 
 C_M_S = 299_792_458  # m/s, exact
+#: why the relative error of Δt_e is shown and not checked
+SAME_AS_ULPS = "the error of Δt_e relative to it, shown for reading: dilation_ulps, the same error in ulps, is the check"
 
 #: how the report names the rows of the slides' formula evaluated beside the engines
 NAIVE_LABEL = "slides' formula as written (naive)"
@@ -42,7 +55,8 @@ def dilation_truth(req: Request) -> Truth:
         ctx.prec = 60
         values = {"dilated_interval": float(dt * gamma), "dilation_excess": float(dt * gm1)}
     return Truth(values=values,
-                 tolerances={"dilation_ulps": Tolerance(4, "γ via (1 − β)(1 + β): a few roundings, a few ulps"),
+                 tolerances={"dilation_ulps": Tolerance(4, "γ via (1 − β)(1 + β): a few roundings, a few ulps",
+                                                        ulps=4, scale=1 / EPS),  # the metric counts ulps
                              "dilation_excess_rel_error": excess_tolerance(float(p["interval"]),
                                                                            values["dilation_excess"])})
 
@@ -62,7 +76,7 @@ def excess_tolerance(interval_s: float, excess_s: float) -> Tolerance:
     if excess_s and floor / excess_s > 1e-16:
         why += (f"; here β² is subnormal (multiples of 2^-1074 only): plus 4·(1 + Δt)·2^-1074 = {floor:.3g} s,"
                 " relative to the excess")
-    return Tolerance(bound, why)
+    return Tolerance.of_rounding(bound, 1.0, why)  # relative: ulps of 1
 
 
 def naive_interval(interval_s: float, v_m_s: float) -> float:
@@ -90,26 +104,6 @@ def dilation_excess_rel_error(i) -> float:
     return abs(ge - we) / we if we else abs(ge)
 
 
-# -- mistakes -----------------------------------------------------------------------------------------
-
-def _naive_dilation(req: Request) -> dict[str, Any]:
-    p = req.params
-    t = naive_interval(p["interval"], p["v"])
-    return {"dilated_interval": t, "dilation_excess": t - p["interval"]}
-
-
-def _beta_not_squared(req: Request) -> dict[str, Any]:
-    p = req.params
-    t = p["interval"] / math.sqrt(1 - p["v"] / float(C_M_S))
-    return {"dilated_interval": t, "dilation_excess": t - p["interval"]}
-
-
-def _times_sqrt(req: Request) -> dict[str, Any]:
-    p = req.params
-    t = p["interval"] * math.sqrt(1 - (p["v"] / float(C_M_S)) ** 2)
-    return {"dilated_interval": t, "dilation_excess": t - p["interval"]}
-
-
 # -- the hard case --------------------------------------------------------------------------------------
 
 def dilation_hard_case(hc, request, rec, traj):
@@ -131,9 +125,12 @@ class TimeDilation(ModelSpec):
     values = {"dilated_interval": Shape((), "s", "Δt_e = Δt / √(1 − v²/c²)"),
               "dilation_excess": Shape((), "s", "Δt_e − Δt")}
     truths = {"dilation": dilation_truth}
+    truth_checks = {"dilation": TruthCheck(
+        "tests/test_model_specs_static.py::test_dilation_truth_against_mpmath_at_60_digits",
+        "mpmath at 60 digits")}
     metrics = (
         Metric("dilation_rel_error", "1", "|Δt_e − Δt_e,true| / Δt_e,true", dilation_rel_error,
-               value_keys=("dilated_interval",), mode="rel"),
+               value_keys=("dilated_interval",), mode="rel", informational=SAME_AS_ULPS),
         Metric("dilation_ulps", "ulp", "|Δt_e − Δt_e,true| in units in the last place of the truth",
                dilation_ulps,
                value_keys=("dilated_interval",), mode="ulps"),
@@ -142,17 +139,22 @@ class TimeDilation(ModelSpec):
     )
     primary = None
     engine_note = "not a physics-engine model: time dilation is a formula, Δt/√(1 − v²/c²)"
-    mistakes = (
-        Mistake("naive_dilation",
-                "your values match Δt/√(1 − v²/c²) evaluated as written: at v ≪ c, 1 − v²/c² rounds to 1 and"
-                " Δt_e − Δt is lost (and near c the subtraction cancels); use s = √((c − v)(c + v))/c and"
-                " Δt_e − Δt = Δt·β²/(s(1 + s))", _naive_dilation),
-        Mistake("dilation_not_squared",
-                "your values match Δt/√(1 − v/c): the Lorentz factor has the square of the speed ratio,"
-                " Δt_e = Δt/√(1 − v²/c²)", _beta_not_squared),
-        Mistake("dilation_inverted",
-                "your values match Δt·√(1 − v²/c²): the moving clock's interval seen from the Earth is longer,"
-                " divide by the square root", _times_sqrt),
+    # -- mistake operators (pbm.mutation) --
+    sites = (
+        mutation.choice("time.c", "the speed of light", "c = 299 792 458 m/s (exact: it defines the metre)",
+                        ("rounded", "with c = 3·10⁸ m/s, rounded")),
+        mutation.choice("dilation.form", "the Lorentz factor", "Δt_e = Δt / √(1 − v²/c²), evaluated as"
+                        " Δt / s with s = √((c − v)(c + v))/c",
+                        ("naive", ("with √(1 − v²/c²) evaluated as written: at v ≪ c 1 − v²/c² rounds to 1 (and near c"
+                                  " it cancels), so Δt_e − Δt is lost")),
+                        ("not_squared", "with v/c where the slides have v²/c² (Δt/√(1 − v/c))"),
+                        ("inverted", ("with Δt multiplied by √(1 − v²/c²) instead of divided: the moving clock's"
+                                     " interval seen from the Earth is longer")),
+                        ("taylor", "with the first-order approximation γ ≈ 1 + β²/2 (good only for v ≪ c)")),
+        mutation.choice("dilation.excess", "Δt_e − Δt", "Δt_e − Δt = Δt·β² / (s(1 + s)), without subtracting",
+                        ("subtracted", ("with Δt_e − Δt computed by subtracting the two nearly equal numbers (at low"
+                                       " speed nothing is left of it)")),
+                        ("taylor", "with the first-order approximation Δt_e − Δt ≈ Δt·β²/2 (good only for v ≪ c)")),
     )
     hard_cases = {"dilation": dilation_hard_case}
     example = DocExample("time_dilation", None, None, {"v": 1.0})
@@ -195,7 +197,7 @@ the slide, `1 − v²/c²` is exactly 1 in double precision at v = 1 m/s (v²/c�
         for v in speeds:
             try:
                 rows.append(self.naive_row(1.0, float(v)))
-            except Exception as exc:  # noqa: BLE001 - shown in the report, not hidden
+            except Exception as exc:
                 rows.append({"label": NAIVE_LABEL, "v": v, "survived": False, "criteria": [], "metrics": {},
                              "error": str(exc)})
         return rows

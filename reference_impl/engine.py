@@ -2,25 +2,32 @@
 with the models of this package, exactly as the slides compute them.
 
 The lecture's models have a ``run_<model>`` method here; a model added later is answered by the function
-its module registers with :func:`reference_impl.answers` (every module of the package is imported the
-first time the engine is asked for a model it has no method for).
+its module registers with :func:`reference_impl.answers` (every module of the package, and every module a
+plugin registers in the ``pbm.reference`` entry-point group, is imported the first time the engine is
+asked for a model it has no method for).  Each method or function says which variants (other schemes of
+the slides) it computes; any other variant is refused for that model, never answered under its label.
 """
 
 from __future__ import annotations
 
 import importlib
 import pkgutil
-from functools import cache
+from collections.abc import Callable
+from functools import cache, partial
+from importlib.metadata import entry_points
+from types import MethodType
 
 import numpy as np
 
-from pbm import __version__
+from pbm import __version__, mutation
+from pbm.errors import origin
+from pbm.model import source_of
 from pbm.protocol import Implementation, Request, Result, StepTimer
 
-from . import ANSWERS, dilation, inertia, kinematics, light_clock, mass, newton, stopwatch
+from . import ANSWERS, GROUP, dilation, inertia, kinematics, light_clock, mass, newton, stopwatch
 from .particles import ParticleSystem
-from .rigid2d import Hovercraft, thrusters_from, thrusters_on_at
-from .rigid3d import RigidBody3D, quaternion_from_matrix
+from .rigid2d import Hovercraft, fly, schedule_at_step, thrusters_from
+from .rigid3d import RigidBody3D, quaternion_from_matrix, quaternions_from_matrices
 from .simulator import Simulator
 
 
@@ -40,22 +47,48 @@ class _SystemSimulator(Simulator):
         self.system.step(dt)
 
 
+def recorded_at(request: Request) -> dict[int, int]:
+    """step k → the sample it is recorded as: the state after step k is the sample k (the protocol), or the
+    sample k + 1 where a mistake operator records each sample before its step (pbm.mutation)."""
+    before = mutation.variant("run.sample") == "before_step"
+    return {(k - 1 if before else k): k for k in request.sample_steps()[1:]}
+
+
+def computes(*variants: str) -> Callable[[Callable], Callable]:
+    """Mark a ``run_<model>`` method with the variants (other schemes) it computes besides its plain one."""
+    def mark(fn: Callable) -> Callable:
+        fn.variants = frozenset(variants)  # type: ignore[attr-defined]
+        return fn
+
+    return mark
+
+
 @cache
-def _registered() -> dict:
-    """Every module of the package imported once, so each @answers function is in ANSWERS."""
+def _registered() -> dict[str, str]:
+    """Import every module of the package and every module registered in ``pbm.reference`` once, so each
+    @answers function is in ANSWERS; returns the modules that failed to import (name → why, file and line)."""
     import reference_impl
 
-    for info in pkgutil.iter_modules(reference_impl.__path__):
-        importlib.import_module(f"reference_impl.{info.name}")
-    return ANSWERS
+    loaders = {f"reference_impl.{info.name}": partial(importlib.import_module, f"reference_impl.{info.name}")
+               for info in pkgutil.iter_modules(reference_impl.__path__)}
+    loaders.update({f"{GROUP} entry {ep.name} ({ep.value})": ep.load for ep in entry_points(group=GROUP)})
+    failed = {}
+    for name, load in loaders.items():
+        try:
+            load()
+        except Exception as exc:  # noqa: BLE001 - one broken module never takes the other models down
+            failed[name] = f"{type(exc).__name__}: {exc} (at {origin(exc)})"
+    return failed
 
 
 class ReferenceEngine(Implementation):
     """The slides' models.  Where the slides present two schemes for a model, the plain name computes the
     one the slides use for it — semi-implicit Euler for a particle (§1.3), the kinematic closed form for
     the explosion (§1.2, ``CParticle::simulate``) — and a variant computes the other, so grading can accept
-    either: ``reference:kinematic`` (the closed form for every particle model) and
-    ``reference:semi_implicit`` (stepped).  The variants are not engines of their own in the report."""
+    either: ``reference:kinematic`` (the closed form, for the particle and the explosion) and
+    ``reference:semi_implicit`` (stepped, for the particle models and the rigid bodies).  Each method says
+    which variants it computes (:func:`computes`); any other is refused for its model, never answered under
+    its label.  The variants are not engines of their own in the report."""
 
     name = "reference"
     VARIANTS = ["kinematic", "semi_implicit"]
@@ -64,16 +97,35 @@ class ReferenceEngine(Implementation):
     def version(self) -> str:
         return f"pbm-harness {__version__} (numpy {np.__version__})"
 
+    def _answer(self, model: str) -> Callable | None:
+        """The method or @answers function that computes ``model`` (None if there is none)."""
+        method = getattr(self, f"run_{model}", None)
+        if method is None:
+            _registered()
+            fn = ANSWERS.get(model)
+            return None if fn is None else MethodType(fn, self)
+        return method
+
     def supports(self, model: str, scenario: str | None = None) -> str | None:
-        if getattr(self, f"run_{model}", None) is not None or model in _registered():
-            return None
-        return f"{self.label} does not implement the {model} model"
+        answer = self._answer(model)
+        if answer is None:
+            failed = "; ".join(f"{m} failed to import: {why}" for m, why in _registered().items())
+            return (f"{self.label} does not implement the {model} model: add a function decorated"
+                    f' @reference_impl.answers("{model}") in reference_impl/{model}.py (a plugin: in a module'
+                    f" it registers in the {GROUP} entry-point group)" + (f" ({failed})" if failed else ""))
+        declared = getattr(answer, "variants", frozenset())
+        if self.variant is not None and self.variant not in declared:
+            others = ", ".join(f"{self.name}:{v}" for v in sorted(declared)) or "none"
+            return (f"{self.label}: the reference has no {self.variant} scheme of the {model} model (its variants"
+                    f" for it: {others}; {source_of(answer)}): run it as {self.name}, or compute that scheme"
+                    " and declare it there")
+        return None
 
     def run(self, request: Request) -> Result:
-        method = getattr(self, f"run_{request.model}", None)
-        if method is None and request.model in _registered():
-            return ANSWERS[request.model](request)
-        return super().run(request)
+        why = self.supports(request.model, request.scenario)
+        if why is not None:
+            return super().run(request)  # raises Unsupported with the reason
+        return self._answer(request.model)(request)
 
     # -- particles --------------------------------------------------------------------------
     def _run_system(self, request: Request, system: ParticleSystem) -> tuple[dict, float]:
@@ -81,18 +133,20 @@ class ReferenceEngine(Implementation):
         (trajectory, wall seconds of stepping)."""
         sim = _SystemSimulator(system)
         sim.start()
-        dt, samples = request.dt, request.sample_steps()
+        dt, recorded = request.dt, recorded_at(request)
         ts, xs, vs = [0.0], [system.x.mean(axis=0).copy()], [system.v.mean(axis=0).copy()]
         timer = StepTimer()
         with timer:
             done = 0
-            for target in samples[1:]:
+            for target in sorted(recorded):
                 for k in range(done, target):
                     sim.actions(dt, k * dt)
                 done = target
-                ts.append(target * dt)
+                ts.append(recorded[target] * dt)
                 xs.append(system.x.mean(axis=0).copy())
                 vs.append(system.v.mean(axis=0).copy())
+            for k in range(done, request.steps):
+                sim.actions(dt, k * dt)
         sim.stop()
         return {"t": ts, "position": xs, "velocity": vs}, timer.wall_s
 
@@ -101,15 +155,27 @@ class ReferenceEngine(Implementation):
         t = steps·dt; returns (mean trajectory, final positions, final velocities, wall seconds)."""
         g = np.asarray(request.params["g"], dtype=float)
         x0, v0 = np.asarray(x0, dtype=float).reshape(-1, 3), np.asarray(v0, dtype=float).reshape(-1, 3)
+        g_x = g * mutation.coef("kinematic.half")  # the ½ of ½gt² (mistake operators: pbm.mutation)
+        late = mutation.shift("kinematic.time")  # t = k·dt after k steps
         timer = StepTimer()
         with timer:
             ts = request.sample_times()
-            xs = [kinematics.position(t, x0, v0, g).mean(axis=0) for t in ts]
-            vs = [kinematics.velocity(t, v0, g).mean(axis=0) for t in ts]
-            T = request.steps * request.dt
-            x, v = kinematics.position(T, x0, v0, g), kinematics.velocity(T, v0, g)
+            tk = ts if not late else (np.asarray(request.sample_steps(), dtype=float) + late) * request.dt
+            xs = [kinematics.position(t, x0, v0, g_x).mean(axis=0) for t in tk]
+            vs = [kinematics.velocity(t, v0, g).mean(axis=0) for t in tk]
+            T = (request.steps + late) * request.dt
+            x, v = kinematics.position(T, x0, v0, g_x), kinematics.velocity(T, v0, g)
         return {"t": ts.tolist(), "position": xs, "velocity": vs}, x, v, timer.wall_s
 
+    @staticmethod
+    def _mean(x: np.ndarray) -> list[float]:
+        """The particles' mean (their sum where a mistake operator asks for it)."""
+        how = mutation.variant("system.mean")
+        if how is None:
+            return x.mean(axis=0).tolist()
+        return (x.sum(axis=0) / (1 if how == "sum" else max(len(x) - 1, 1))).tolist()
+
+    @computes("kinematic", "semi_implicit")
     def run_particle(self, request: Request) -> Result:
         p = request.params
         if self.variant == "kinematic":
@@ -121,33 +187,39 @@ class ReferenceEngine(Implementation):
         values = {"final_position": system.x[0].tolist(), "final_velocity": system.v[0].tolist()}
         return self.result(request, values, trajectory=traj, wall_s=wall, steps=request.steps)
 
+    @computes("kinematic", "semi_implicit")
     def run_particle_system(self, request: Request) -> Result:
         p = request.params
         v0 = np.asarray(p["initial_velocities"], dtype=float)
+        if mutation.variant("system.velocities") == "first":  # (mistake operators: pbm.mutation)
+            v0 = np.tile(v0[0], (len(v0), 1))
         if self.variant != "semi_implicit":  # the slides' explosion is kinematic (§1.2)
             _traj, x, v, wall = self._kinematic(request, np.tile(p["x0"], (len(v0), 1)), v0)
-            values = {"final_position": x.mean(axis=0).tolist(), "final_velocity": v.mean(axis=0).tolist(),
-                      "final_positions": x.tolist()}
+            values = {"final_position": self._mean(x), "final_velocity": self._mean(v), "final_positions": x.tolist()}
             return self.result(request, values, wall_s=wall, steps=request.steps)
         system = ParticleSystem(np.tile(p["x0"], (len(v0), 1)), v0, p["g"])
         timer = StepTimer()
         with timer:
             system.step_many(request.dt, request.steps)
-        values = {"final_position": system.x.mean(axis=0).tolist(),
-                  "final_velocity": system.v.mean(axis=0).tolist(),
+        values = {"final_position": self._mean(system.x), "final_velocity": self._mean(system.v),
                   "final_positions": system.x.tolist()}
         return self.result(request, values, wall_s=timer.wall_s, steps=request.steps)
 
+    @computes("semi_implicit")
     def run_bouncing_ball(self, request: Request) -> Result:
         """The slides' bounce; apex = highest y between two impacts, found at every step.  A flip of vy
         is an impact unless the ball was lying on the ground when the step began (y ≤ 0, vy = 0): with
         e = 0 it stops at its first impact, and the flips that keep it there are resting contact."""
         p = request.params
         system = ParticleSystem([p["x0"]], [p["v0"]], p["g"], restitution=p["restitution"])
-        dt, samples = request.dt, set(request.sample_steps())
+        dt, recorded = request.dt, recorded_at(request)
         apexes, impacts = [], []
         top, prev_vy = system.x[0, 1], system.v[0, 1]
         ts, xs, vs = [0.0], [system.x[0].copy()], [system.v[0].copy()]
+        late = mutation.shift("bounce.impact_time")  # the impact of step k is at k·dt
+        at_turn = mutation.variant("bounce.apex") == "turn"  # the apex: the highest y since the impact
+        if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
+            ts.append(dt), xs.append(system.x[0].copy()), vs.append(system.v[0].copy())
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
@@ -156,13 +228,13 @@ class ReferenceEngine(Implementation):
                 system.step(dt)
                 y, vy = system.x[0, 1], system.v[0, 1]
                 if system.bounces[0] != before and not lying:  # an impact in this step
-                    impacts.append(k * dt)
+                    impacts.append((k + late) * dt)
                 if prev_vy > 0 >= vy and impacts:  # rising → falling after an impact: an apex
-                    apexes.append(top)
+                    apexes.append(y if at_turn else top)
                 top = y if system.bounces[0] != before else max(top, y)
                 prev_vy = vy
-                if k in samples:
-                    ts.append(k * dt)
+                if k in recorded:
+                    ts.append(recorded[k] * dt)
                     xs.append(system.x[0].copy())
                     vs.append(system.v[0].copy())
         values = {"apex_heights": apexes[: p["n_apex"]], "impact_times": impacts[: p["n_apex"]],
@@ -171,44 +243,46 @@ class ReferenceEngine(Implementation):
                            wall_s=timer.wall_s, steps=request.steps)
 
     # -- rigid bodies ------------------------------------------------------------------------
+    @computes("semi_implicit")
     def run_rigid_body_2d(self, request: Request) -> Result:
         p = request.params
         craft = Hovercraft(mass=p["mass"], inertia=p["inertia"], x=p["x0"], v=p["v0"],
                            angle=p["angle0"], omega=p["omega0"], drag=p["kd"],
                            thrusters=thrusters_from(p["thrusters"]), applied_torque=p["applied_torque"])
-        dt, samples = request.dt, set(request.sample_steps())
+        dt = request.dt
         traj = {"t": [0.0], "position": [vec3(craft.x)], "velocity": [vec3(craft.v)],
-                "angle": [craft.angle], "angular_velocity": [craft.omega]}
-        schedule = p["schedule"]
+                "angle": [float(craft.angle)], "angular_velocity": [float(craft.omega)]}
         timer = StepTimer()
         with timer:
-            for k in range(request.steps):
-                on = thrusters_on_at(schedule, k * dt)
-                craft.on = {name: (name in on) for name, _, _ in craft.thrusters}
-                craft.simulate(dt)
-                if k + 1 in samples:
-                    traj["t"].append((k + 1) * dt)
-                    traj["position"].append(vec3(craft.x))
-                    traj["velocity"].append(vec3(craft.v))
-                    traj["angle"].append(craft.angle)
-                    traj["angular_velocity"].append(craft.omega)
+            rows = fly(craft, schedule_at_step(p["schedule"], dt), dt, request.steps, recorded_at(request))
+        for k, x, y, vx, vy, angle, omega in rows:
+            traj["t"].append(k * dt)
+            traj["position"].append([x, y, 0.0])
+            traj["velocity"].append([vx, vy, 0.0])
+            traj["angle"].append(angle)
+            traj["angular_velocity"].append(omega)
         values = {"final_position": vec3(craft.x), "final_velocity": vec3(craft.v),
                   "final_angle": craft.angle, "final_angular_velocity": craft.omega}
         return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
 
+    @computes("semi_implicit")
     def run_rigid_body_3d(self, request: Request) -> Result:
         p = request.params
         body = RigidBody3D(p["inertia_diagonal"], p["omega0"])
-        dt, samples = request.dt, set(request.sample_steps())
-        traj = {"t": [0.0], "omega_body": [body.w.copy()], "quaternion": [quaternion_from_matrix(body.R)]}
+        dt, recorded = request.dt, recorded_at(request)
+        traj = {"t": [0.0], "omega_body": [body.w.copy()]}
+        rotations = [body.R]  # turned into quaternions at the end, all at once
+        if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
+            traj["t"].append(dt), traj["omega_body"].append(body.w.copy()), rotations.append(body.R)
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
                 body.step(dt)
-                if k in samples:
-                    traj["t"].append(k * dt)
+                if k in recorded:
+                    traj["t"].append(recorded[k] * dt)
                     traj["omega_body"].append(body.w.copy())
-                    traj["quaternion"].append(quaternion_from_matrix(body.R))
+                    rotations.append(body.R)
+        traj["quaternion"] = list(quaternions_from_matrices(np.array(rotations)))
         values = {"final_angular_velocity": body.w.tolist(),
                   "final_quaternion": quaternion_from_matrix(body.R).tolist()}
         return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
@@ -240,13 +314,14 @@ class ReferenceEngine(Implementation):
 
     def run_time_dilation(self, request: Request) -> Result:
         p = request.params
-        values = {"dilated_interval": dilation.dilated_interval(p["interval"], p["v"]),
-                  "dilation_excess": dilation.dilation_excess(p["interval"], p["v"])}
+        c = dilation.speed_of_light()
+        values = {"dilated_interval": dilation.dilated_interval(p["interval"], p["v"], c),
+                  "dilation_excess": dilation.dilation_excess(p["interval"], p["v"], c)}
         return self.result(request, values)
 
     def run_light_clock(self, request: Request) -> Result:
         p = request.params
-        trace = light_clock.simulate(p["mirror_distance"], p["v"], ticks=p["ticks"])
+        trace = light_clock.simulate(p["mirror_distance"], p["v"], ticks=p["ticks"], c_m_s=dilation.speed_of_light())
         values = {"dilated_interval": trace.tick_period_earth_s, "proper_interval": trace.tick_period_ship_s,
                   "photon_speed_error": trace.max_photon_speed_error, "mirror_miss": trace.max_mirror_miss_m}
         return self.result(request, values)

@@ -10,6 +10,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pbm import mutation
+
 from .shapes import Shape
 
 
@@ -25,8 +27,14 @@ def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.f
         raise ValueError(f"positions must be (n, d) and masses (n,), got {x.shape} and {m.shape}")
     if np.any(m <= 0):
         raise ValueError("every mass must be positive (kg)")
-    w = m / m.max()
-    return ((w / w.sum())[:, None] * x).sum(axis=0)
+    w = np.ones_like(m) if mutation.variant("com.weights") == "count" else m  # (mistake operators: pbm.mutation)
+    divide = mutation.variant("com.divide")
+    if mutation.variant("com.sum") == "last":
+        return w[-1] * x[-1] / {None: w.sum(), "count": float(len(m)), "none": 1.0}[divide]
+    if divide is None:  # Σ wᵢxᵢ/Σ wᵢ with the weights scaled by the largest (the docstring)
+        s = w / w.max()
+        return ((s / s.sum())[:, None] * x).sum(axis=0)
+    return (w[:, None] * x).sum(axis=0) / {"count": float(len(m)), "none": 1.0}[divide]
 
 
 def total_mass(masses_kg: ArrayLike) -> float:

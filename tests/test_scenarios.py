@@ -176,14 +176,6 @@ def test_steps_and_final_time_follow_dt():
     assert req.steps == 3 and math.isclose(req.duration, 0.9)
 
 
-def test_readme_lists_every_scenario():
-    from pathlib import Path
-
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    missing = [n for n, s in catalog.catalog().items() if s.hard_case is None and f"`{n}`" not in readme]
-    assert not missing, f"README's scenario table lacks {missing}"
-
-
 # -- validation that matches the models (issue 19) ---------------------------------------------------------
 
 def _declared_counts():

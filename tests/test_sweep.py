@@ -215,7 +215,7 @@ def test_failures_are_kept_at_their_dt_and_costly_points_are_skipped():
     assert {round(p["dt"], 6) for p in failed} == {round(1 / 30, 6), round(1 / 60, 6), round(1 / 240, 6)}
     assert "non-finite" in by[round(1 / 30, 10)]["reason"] and "exploded" in by[round(1 / 240, 10)]["reason"]
     skipped = [p for p in lad["points"] if p["status"] == "skipped"]
-    assert skipped and all(p["steps"] > 1000 and "max_steps" in p["reason"] for p in skipped)
+    assert skipped and all(p["steps"] > 1000 and "more than the 1000 this run allows" in p["reason"] for p in skipped)
     assert all(math.isnan(p["error"]) for p in failed + skipped)
 
 
@@ -269,5 +269,59 @@ def test_child_runner_turns_bad_input_into_pbm_error():
 def test_default_run_skipped_for_cost_says_so():
     cfg = LadderConfig(dt_max=1 / 30, dt_min=1 / 30 / 2**2, repeats=1, isolate=False, default_budget_s=0.0)
     lad = run_ladder("free_fall", "reference", cfg)
-    assert lad["default"]["status"] == "skipped" and "default_budget_s" in lad["default"]["reason"]
+    assert lad["default"]["status"] == "skipped"
+    assert "predicted" in lad["default"]["reason"] and "more than the 0 s" in lad["default"]["reason"]
     assert all(p["status"] == "ok" for p in lad["points"])  # the ladder itself still ran
+
+
+# -- hard cases: what is run, and what is skipped for cost -------------------------------------------------
+
+def test_a_hard_case_longer_than_max_steps_is_skipped_for_cost_and_says_so():
+    """hard_long_horizon is 1e5 steps of 1 ms: over a 2e4-step cap it is not run, and its record says why."""
+    from comparisons.stability import run_hard_case
+
+    hc = run_hard_case("hard_long_horizon", "reference", {"ratio": 1.6, "max_probes": 4, "max_steps": 20_000},
+                       isolate=False)
+    assert hc["survived"] is None and [r["status"] for r in hc["runs"]] == ["skipped"]
+    assert "100000 steps, more than the 20000" in hc["runs"][0]["reason"]
+
+
+def test_a_run_predicted_over_its_cpu_budget_is_skipped_for_cost():
+    """A run of more than 2e4 steps is probed first (a few thousand steps, CPU seconds scaled by steps): over
+    ``max_cpu_seconds`` it is skipped for cost with the prediction; under it, it runs."""
+    job = {"scenario": "free_fall", "engine": "reference", "dt": 1e-5, "measure": True}
+    over = run_job({**job, "limits": {"max_cpu_seconds": 1e-9}})
+    assert over["status"] == "skipped" and "predicted at" in over["reason"] and "CPU-s" in over["reason"]
+    under = run_job({**job, "limits": {"max_cpu_seconds": 1e6}})
+    assert under["status"] == "ok" and under["steps"] == 100_000
+
+
+@pytest.mark.engine
+def test_an_error_controlled_variant_is_not_bisected_for_a_largest_stable_dt():
+    """Its dt only spaces the samples and caps the step: the case is judged at its own dt, and the record says
+    why there is no largest stable dt; a fixed-step engine on the same case is bisected."""
+    pytest.importorskip("pydrake")
+    from comparisons.stability import NO_BISECTION, run_hard_case
+
+    bisect = {"ratio": 1.6, "max_probes": 4, "max_steps": 20_000}
+    ec = run_hard_case("hard_stiff_drag", "drake:rk3", bisect, isolate=False)
+    assert ec["largest_stable_dt"] is None and ec["no_bisection"] == NO_BISECTION
+    assert not any(r.get("probe") for r in ec["runs"]) and ec["survived"] is not None
+    fixed = run_hard_case("hard_stiff_drag", "drake", bisect, isolate=False)
+    assert fixed["largest_stable_dt"]["kind"] in ("bracket", "at_least", "below") and "no_bisection" not in fixed
+
+
+def test_a_runs_cost_is_predicted_from_its_setup_and_its_stepping():
+    """A run's CPU seconds split into setup and stepping by the wall time of its timed stepping against its
+    whole run: 1 CPU-s over a 2 s run whose stepping took 0.2 s is 0.9 s of setup and 0.1 s of stepping, so
+    four times the steps cost 0.9 + 0.4 = 1.3 CPU-s (scaling the whole run would say 4: a thousand-body scene
+    slow to build is not a slow step).  A warm-up run counts as one more run of the same job."""
+    from comparisons.ladder import predicted_run_s
+
+    rec = {"phases": {"engine_s": 2.0, "engine_cpu_s": 1.0}, "timing_runs": [0.2]}
+    assert predicted_run_s(rec, 4.0) == pytest.approx(1.3, rel=1e-12)
+    assert predicted_run_s({**rec, "phases": {"engine_s": 4.0, "engine_cpu_s": 2.0}}, 4.0, warmup=True) == \
+        pytest.approx(1.3, rel=1e-12)
+    all_stepping = {"phases": {"engine_s": 1.0, "engine_cpu_s": 0.5}, "timing_runs": [1.0]}
+    assert predicted_run_s(all_stepping, 2.0) == pytest.approx(1.0, rel=1e-12)
+    assert predicted_run_s({"phases": {}}, 2.0) == 0.0
