@@ -115,6 +115,21 @@ def _omega_error_max(i) -> float:
                       "omega_body")
 
 
+def _momentum_drift(i) -> float:
+    """max |H(t) − H(0)|/|H(0)| of the world angular momentum over the samples up to the truth's judged time
+    (the answer's own ``angular_momentum_drift`` where the whole run is judged)."""
+    t_star = window(i.truth.values)
+    if not math.isfinite(t_star):
+        return float(i.values.get("angular_momentum_drift", NAN))
+    keep = i.request.sample_times() <= t_star
+    traj = i.trajectory
+    if not traj or any(k not in traj or len(traj[k]) != len(keep) for k in ("omega_body", "quaternion")):
+        return NAN
+    sub = {k: arr(traj[k])[keep] for k in ("t", "omega_body", "quaternion")}
+    return rotation_invariants(sub, np.asarray(i.request.params["inertia_diagonal"], dtype=float))[
+        "angular_momentum_drift"]
+
+
 def _flip_error(i) -> float:
     flips, true_flips = _judged_flips(i.values.get("flip_times", []), i.truth.values), i.truth.values["flip_times"]
     true_flips = _judged_flips(true_flips, i.truth.values)
@@ -308,8 +323,8 @@ class RigidBody3D(ModelSpec):
                " judged_until where it has one)", _omega_error_max, series="omega_body"),
         Metric("kinetic_energy_drift", "1", "max over the run of |T(t) − T(0)| / T(0)",
                lambda i: float(i.values.get("kinetic_energy_drift", NAN))),
-        Metric("angular_momentum_drift", "1", "max over the run of |H(t) − H(0)| / |H(0)| (world frame)",
-               lambda i: float(i.values.get("angular_momentum_drift", NAN))),
+        Metric("angular_momentum_drift", "1", "max over the run of |H(t) − H(0)| / |H(0)| (world frame; up to the"
+               " truth's judged_until where it has one)", _momentum_drift),
         Metric("flip_time_error_max", "s", "max |t_flip − t_flip,true| over the flips both show (up to the"
                " truth's judged_until where it has one)", _flip_error,
                informational="bounded by the torque_free_flips truth, on a body that flips; the other truths"
@@ -396,7 +411,7 @@ trajectory: `t`, `omega_body` (k × 3), `quaternion` (k × 4).
             tr = torque_free_flips(request, general=True)
             tr.notes.insert(0, f"{name} does not apply here ({why}): the ODE's motion instead")
         exact = motion(request, self.why_not("torque_free", request) is not None)
-        tr.tolerances["angular_momentum_drift"] = momentum_drift_tolerance(request, exact)
+        tr.tolerances["angular_momentum_drift"] = momentum_drift_tolerance(request, exact, window(tr.values))
         return tr
 
     def derived_values(self, request: Request, result: Result) -> dict[str, Any]:

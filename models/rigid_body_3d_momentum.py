@@ -39,8 +39,9 @@ def _derivatives(I: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     return wd, J, J @ wd
 
 
-def momentum_error(request: Request, motion) -> np.ndarray:
-    """|ψ × Iω + I·e| at the request's sample times (kg·m²/s per unit dt) along the exact ``motion`` (the
+def momentum_error(request: Request, motion, until_s: float = math.inf) -> np.ndarray:
+    """|ψ × Iω + I·e| at the request's sample times up to ``until_s`` (kg·m²/s per unit dt) along the exact
+    ``motion`` (the
     truth's: ``omega(t)`` (k × 3) and ``omega_at(t)``).  (e, ψ) are carried in the units of the spin
     (:func:`models.rigid_body_3d_truths.linear_along`: e = S²·ẽ, ψ = S·ψ̃, so the sum is S²·|ψ̃ × Iu + I·ẽ|) and,
     where ω repeats within the run, over one period of it."""
@@ -49,6 +50,7 @@ def momentum_error(request: Request, motion) -> np.ndarray:
     p = request.params
     I = np.asarray(p["inertia_diagonal"], dtype=float)
     t = request.sample_times()
+    t = t[t <= until_s]
     S = _scales(motion, I)[0]
 
     def A(u):
@@ -120,14 +122,16 @@ def turn_form_drift(request: Request, omega) -> float:
     return theory.REMAINDER_ALLOWANCE * TURN_FORM_C * request.dt ** 3 * float(per)
 
 
-def momentum_drift_tolerance(request: Request, motion) -> Tolerance:
-    """The bound on ``angular_momentum_drift`` (module docstring), relative to |H|."""
+def momentum_drift_tolerance(request: Request, motion, until_s: float = math.inf) -> Tolerance:
+    """The bound on ``angular_momentum_drift`` (module docstring), relative to |H|, over the samples up to
+    ``until_s`` (the truth's judged time: beyond it the first-order theory does not hold)."""
     I = np.asarray(request.params["inertia_diagonal"], dtype=float)
     H = float(np.linalg.norm(I * np.asarray(request.params["omega0"], dtype=float)))
-    lead = float(np.max(momentum_error(request, motion))) * request.dt / H
+    lead = float(np.max(momentum_error(request, motion, until_s))) * request.dt / H
     turn = turn_form_drift(request, motion.omega) / H
     return Tolerance(theory.REMAINDER_ALLOWANCE * lead + turn + theory.roundoff(request.steps, 1.0),
-                     f"the slides' step turns the orientation by the new ω: H = R·I·ω drifts by dt·|ψ × Iω + I·e| ="
+                     (f"up to {until_s:.6g} s: " if math.isfinite(until_s) else "")
+                     + f"the slides' step turns the orientation by the new ω: H = R·I·ω drifts by dt·|ψ × Iω + I·e| ="
                      f" {lead:.3g} of |H| at most (e the error of ω, ψ the orientation's, from their variational"
                      f" equations along the exact motion) ×{theory.REMAINDER_ALLOWANCE}, plus {turn:.2g} for the form"
                      " of the turn (exact or a consistent first-order step: θ − c·θ³ per step, c ≤ 1/3) and rounding")

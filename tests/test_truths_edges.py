@@ -217,3 +217,14 @@ def test_a_piece_is_solved_in_its_own_time():
     piece, y_end = theory.solve_piece(f, 1.0, 2.0, np.array([0.0]), "LSODA", rtol=1e-9, atol=1e-12)
     assert y_end[0] == pytest.approx(1.0, abs=1e-9) and np.all(np.diff(piece.ts) > 0)
     assert piece(np.array([1.0, 1.5, 2.0]))[0] == pytest.approx([0.0, 1.0, 1.0], abs=1e-9)
+
+
+def test_the_world_momentum_is_judged_in_the_window_too():
+    """ω₀ = (1e-8, 4, 1e-8): the world angular momentum's bound, like ω's, holds up to the judged time (10.16 s)
+    and is taken there from the answer's own orientations.  The lecture scheme uses most of it; over the whole
+    run its drift (0.007, its reported value) is past that bound, which the first-order theory does not reach."""
+    rec = run_case("torque_free_tumbling", "reference", overrides={"omega0": [1e-8, 4.0, 1e-8]}, trajectories=False)
+    assert rec["status"] == "ok" and rec["passed"], rec["checks"]
+    check = next(c for c in rec["checks"] if c["metric"] == "angular_momentum_drift")
+    assert check["why"].startswith("up to 10.156") and 0.5 * check["bound"] < check["value"] <= check["bound"]
+    assert rec["values"]["angular_momentum_drift"] > check["bound"]
