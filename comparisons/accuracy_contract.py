@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from pbm.model import Truth
+from pbm.model import JUDGED_UNTIL, Truth
 from pbm.protocol import Request, Result
 
 from .criteria import num
@@ -86,6 +86,9 @@ def apply(rec: dict[str, Any], spec: Any, metric: str | None, accuracy: float, r
     if rec.get("status") != "ok" or metric is None or request.steps is None:
         return rec
     value = num(rec.get("metrics", {}).get(metric))
+    if JUDGED_UNTIL in truth.values:  # the truth's window is the lecture scheme's; the promise is the run's
+        values = {**result.values, **spec.derived_values(request, result)}
+        value = num(spec.compute_metrics(request, values, result.trajectory, truth.whole_run()).get(metric))
     check = contract_check(spec, metric, accuracy, request, result, truth, value)
     rec["lecture_checks"] = rec.get("checks", [])
     rec["checks"] = [check]

@@ -238,12 +238,14 @@ def solve(inertia: ArrayLike, omega0: ArrayLike) -> TorqueFreeSolution:
         if m1 == 0 and wa < 0:  # the other half of the separatrix: cn = sech > 0, so A takes ω_a's sign
             A = -A
         w = sn0 * mpmath.elliprf(cn2, dn2, 1)  # F(φ₀ | m) for |φ₀| ≤ π/2
-        u0 = w if (wa >= 0 or m1 == 0) else (2 * K if sn0 >= 0 else -2 * K) - w
+        u0 = w
+        if wa < 0 and m1 != 0:  # cn < 0: the phase 2K − w, kept as −w with A and B negated (sn, cn change sign
+            A, B, u0 = -A, -B, -w  # by 2K): a phase near 2K would hold w, which may be 1e-12, to ε·2K only
         C = C if wc >= 0 else -C
         # sign of λ from I_a ω̇_a = (I_b − I_c) ω_b ω_c:  −A λ sn dn = (I_b − I_c)/I_a · B C sn dn
         # (the cyclic sign of (a, b, c) relative to (x, y, z) enters through the cross product)
         perm_sign = 1 if (a, b, c) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1
-        if ((Ic - Ib) * perm_sign > 0) != (C * A > 0):
+        if ((Ic - Ib) * perm_sign > 0) != (A * B * C > 0):
             lam = -lam
         out = TorqueFreeSolution(I, w0, (a, b, c), np.array([float(A), float(B), float(C)]), float(lam), float(u0),
                                  float(m), float(m1), float(mpmath.sqrt(m1)), float(K), (lam, u0, K))

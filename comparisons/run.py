@@ -332,8 +332,8 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
         raise
     except Exception as exc:  # noqa: BLE001 - a truth that cannot be computed is reported, not raised
         # the harness's failure, not the implementation's: its answer is kept, the truth that ran is named
-        res = _result_fields(rec, result)
-        rec.update(status="error", values=res["values"],
+        _result_fields(rec, result)
+        rec.update(status="error", values=to_jsonable(result.values),
                    reason=f"the truth {_truth_used(sc, request)} failed: {located(exc)}",
                    traceback=traceback.format_exc(limit=4))
         return rec

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,7 @@ from comparisons import elliptic, theory
 from comparisons.criteria import criterion, num, traj_array
 from pbm import mutation
 from pbm.model import (
+    JUDGED_UNTIL,
     DocExample,
     Latitude,
     Metric,
@@ -115,19 +117,22 @@ def _omega_error_max(i) -> float:
                       "omega_body")
 
 
-def _momentum_drift(i) -> float:
-    """max |H(t) − H(0)|/|H(0)| of the world angular momentum over the samples up to the truth's judged time
-    (the answer's own ``angular_momentum_drift`` where the whole run is judged)."""
-    t_star = window(i.truth.values)
-    if not math.isfinite(t_star):
-        return float(i.values.get("angular_momentum_drift", NAN))
-    keep = i.request.sample_times() <= t_star
-    traj = i.trajectory
-    if not traj or any(k not in traj or len(traj[k]) != len(keep) for k in ("omega_body", "quaternion")):
-        return NAN
-    sub = {k: arr(traj[k])[keep] for k in ("t", "omega_body", "quaternion")}
-    return rotation_invariants(sub, np.asarray(i.request.params["inertia_diagonal"], dtype=float))[
-        "angular_momentum_drift"]
+def _drift_in_window(key: str, series: tuple[str, ...]) -> Callable:
+    """The metric ``key`` (a drift of :func:`rotation_invariants`) over the samples up to the truth's judged
+    time, from the answer's own ``series``; the answer's own value where the whole run is judged."""
+
+    def metric(i) -> float:
+        t_star = window(i.truth.values)
+        if not math.isfinite(t_star):
+            return float(i.values.get(key, NAN))
+        keep = i.request.sample_times() <= t_star
+        traj = i.trajectory
+        if not traj or any(k not in traj or len(traj[k]) != len(keep) for k in series):
+            return NAN
+        sub = {k: arr(traj[k])[keep] for k in ("t", *series)}
+        return rotation_invariants(sub, np.asarray(i.request.params["inertia_diagonal"], dtype=float))[key]
+
+    return metric
 
 
 def _flip_error(i) -> float:
@@ -197,7 +202,7 @@ def flip_times(hc, request, rec, traj):
         I = np.asarray(request.params["inertia_diagonal"], dtype=float)
         sol = elliptic.solve(I, request.params["omega0"])
         want = sol.flip_times(request.duration).tolist()
-        judged = {"judged_until": judged_until(sol, I, request.dt, request.duration)[0]}
+        judged = {JUDGED_UNTIL: judged_until(sol, I, request.dt, request.duration)[0]}
     # as many as the exact motion up to where the lecture scheme's motion is predicted (the truth's window)
     got, want = _judged_flips(rec.get("values", {}).get("flip_times", []), judged), _judged_flips(want, judged)
     m = {"flips": float(len(got)), "flips_exact": float(len(want))}
@@ -321,10 +326,11 @@ class RigidBody3D(ModelSpec):
                              " last one included"),
         Metric("omega_error_max", "rad/s", "max over the samples of |ω_body − ω_true| (up to the truth's"
                " judged_until where it has one)", _omega_error_max, series="omega_body"),
-        Metric("kinetic_energy_drift", "1", "max over the run of |T(t) − T(0)| / T(0)",
-               lambda i: float(i.values.get("kinetic_energy_drift", NAN))),
+        Metric("kinetic_energy_drift", "1", "max over the run of |T(t) − T(0)| / T(0) (up to the truth's"
+               " judged_until where it has one)", _drift_in_window("kinetic_energy_drift", ("omega_body",))),
         Metric("angular_momentum_drift", "1", "max over the run of |H(t) − H(0)| / |H(0)| (world frame; up to the"
-               " truth's judged_until where it has one)", _momentum_drift),
+               " truth's judged_until where it has one)",
+               _drift_in_window("angular_momentum_drift", ("omega_body", "quaternion"))),
         Metric("flip_time_error_max", "s", "max |t_flip − t_flip,true| over the flips both show (up to the"
                " truth's judged_until where it has one)", _flip_error,
                informational="bounded by the torque_free_flips truth, on a body that flips; the other truths"

@@ -13,7 +13,7 @@ Where first-order theory stops
 Near the middle axis the motion is decided by D_b = H² − 2T·I_b = Σⱼ Iⱼ(Iⱼ − I_b)ωⱼ²: each pass by the axis
 lasts about ln(1/|D_b|)/|λ|, so a scheme whose D_b is off by a fraction x of it passes ln(1 + x)/|λ| early or
 late, and a first-order error theory (linear in x) holds while x is small — ln(1 + x) is within the ×1.25
-remainder allowance of x for |x| ≤ 1/3 (:data:`D_B_FRACTION`).  Two things move the lecture scheme's D_b:
+remainder allowance of x for |x| ≤ 0.371 (:data:`D_B_FRACTION`).  Two things move the lecture scheme's D_b:
 
 - its first-order error: since D_b is conserved, d/dt(∇D_b·e₁) = ∇D_b·(−½ω̈) = Σⱼ Iⱼ(Iⱼ − I_b)ω̇ⱼ², so
   δD_b(t) = dt·∫₀ᵗ Σⱼ Iⱼ(Iⱼ − I_b)ω̇ⱼ² (the sum of the exact per-step change dt²·Σⱼ Iⱼ(Iⱼ − I_b)fⱼ²);
@@ -38,16 +38,19 @@ from fractions import Fraction
 from typing import Any
 
 import mpmath
+from scipy.optimize import brentq
 import numpy as np
 
 from comparisons import elliptic, theory
-from pbm.model import Tolerance, Truth
+from pbm.model import JUDGED_UNTIL, Tolerance, Truth
 from pbm.protocol import Request
 
 from .common import first_order_sample_bounds, first_order_tolerance, norms, params_key
 
-#: the first-order theory holds while the scheme's drift of D_b stays within this fraction of it (above)
-D_B_FRACTION = 1 / 3
+#: the first-order theory holds while the scheme's drift of D_b stays within this fraction x of it (above): the
+#: largest x with |ln(1 − x)| ≤ 1.25·x (:data:`comparisons.theory.REMAINDER_ALLOWANCE`), 0.3714; for x > 0,
+#: ln(1 + x) stays within it up to 0.539
+D_B_FRACTION = float(brentq(lambda x: -math.log1p(-x) - theory.REMAINDER_ALLOWANCE * x, 1e-3, 0.99, xtol=1e-12))
 #: quadrature points per period of ω² (the integrals along the exact motion)
 PER_PERIOD = 4096
 
@@ -107,7 +110,6 @@ class OdeMotion:
 
     def __init__(self, inertia: Any, omega0: Any, t_end: float) -> None:
         from scipy.integrate import solve_ivp
-        from scipy.optimize import brentq
 
         I, w0 = np.asarray(inertia, dtype=float), np.asarray(omega0, dtype=float)
         self._s = float(np.linalg.norm(w0))
@@ -371,18 +373,13 @@ def torque_free(req: Request, general: bool = False) -> Truth:
     e1 = np.full((len(t), 3), np.inf)  # e₁ only where it judges (beyond t* it is not a prediction)
     e1[inside] = leading_error(req, sol, t[inside], general) if t[inside][-1] > 0 else 0.0
     scale = float(np.abs(w).max())
-    # δT = Σ Iᵢωᵢδωᵢ ≤ |Iω|·|δω| and |Iω| = |H| is constant: relative drift ≤ 2|H|·|δω|/(2T); beyond t* the
-    # scheme's own gain, ½dt²·fᵀIf per step, at most the exact orbit's largest rate (×1.25) for the rest
+    # δT = Σ Iᵢωᵢδωᵢ ≤ |Iω|·|δω| and |Iω| = |H| is constant: relative drift ≤ 2|H|·|δω|/(2T), up to t* (the
+    # metric takes the answer's energy up to there too)
     e1n = norms(e1, axis=1)
     e1_max = float(e1n[inside].max())
     omega_tol = first_order_tolerance(e1_max, req.dt, req.steps, scale, "ω over the run" if why is None
                                       else f"ω up to {t_star:.6g} s")
     drift_bound = 2 * sol.momentum * e1_max * req.dt / (2 * sol.energy)
-    if why is not None:
-        wg, wdg = orbit(sol, I, req.duration)
-        S = _scales(sol, I)[0]
-        rate_max = float(energy_rate(I)(wg / S, wdg / S**2).max())
-        drift_bound += req.dt * (req.duration - t_star) * _relative_energy_rate(sol, I, np.array(rate_max))
     bounds = first_order_sample_bounds(e1n, req.dt, req.steps, scale)
     bounds[~inside] = np.inf
     # flips closer than two samples cannot be told apart in a sampled trajectory (nor listed by the million)
@@ -396,7 +393,7 @@ def torque_free(req: Request, general: bool = False) -> Truth:
     if between < 2 * h:
         notes.append(f"the flips, one every {between:.3g} s, are closer than two samples ({h:.3g} s apart): not listed")
     if why is not None:
-        values["judged_until"] = t_star
+        values[JUDGED_UNTIL] = t_star
         notes.append(why)
     return Truth(
         values=values,
@@ -409,7 +406,7 @@ def torque_free(req: Request, general: bool = False) -> Truth:
             "kinetic_energy_drift": Tolerance.of_rounding(
                 theory.roundoff(req.steps, 1.0), 1.0,
                 "relative energy drift ≤ 2|H|·|δω|/(2T), with |δω| the leading ω error of a first-order method"
-                + ("" if why is None else f" up to {t_star:.6g} s, then (dt/2T)·max ω̇ᵀIω̇ per second"),
+                + ("" if why is None else f" up to {t_star:.6g} s"),
                 method=theory.REMAINDER_ALLOWANCE * drift_bound, reach=0.01),
         },
         notes=notes)
@@ -452,7 +449,7 @@ def torque_free_flips(req: Request, general: bool = False) -> Truth:
         tr.tolerances["flip_time_error_max"] = Tolerance(
             bound, "a crossing moves by |δω_mid|/|ω̇_mid| ≤ dt|e₁(t_f)|/|ω̇_mid(t_f)| (×1.25), plus h²·max|ω̈|/(8|ω̇|)"
                    " for locating it between samples h apart (models.rigid_body_3d_truths)"
-                   + ("" if "judged_until" not in tr.values else
+                   + ("" if JUDGED_UNTIL not in tr.values else
                       f", over the flips up to {tr.values['judged_until']:.6g} s"), reach=0.2)
     tr.notes.append("torque_free_flips: the torque-free truth with a flip-time tolerance")
     return tr
@@ -460,4 +457,4 @@ def torque_free_flips(req: Request, general: bool = False) -> Truth:
 
 def window(truth_values: dict) -> float:
     """The truth's judged time (inf where the whole run is judged)."""
-    return float(truth_values.get("judged_until", math.inf))
+    return float(truth_values.get(JUDGED_UNTIL, math.inf))

@@ -60,6 +60,7 @@ from __future__ import annotations
 import inspect
 import math
 from collections.abc import Callable, Mapping
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -152,6 +153,9 @@ class Truth:
     series first goes wrong); the scalar ``tolerances`` alone score.  ``lecture_tolerances`` bound what only the
     lecture's own scheme meets (the step at which it records each impact): grading scores them, as the
     protocol asks for that scheme; the report's engines, which use others, are not judged by them.
+    ``values[JUDGED_UNTIL]``, where a truth has it, is the time (s) up to which its tolerances' theory
+    predicts the lecture scheme (a spin near the middle axis): its metrics judge the samples up to it, while
+    an error-controlled run's accuracy contract, which promises the whole run, is judged on :meth:`whole_run`.
     """
 
     values: dict[str, Any]
@@ -160,6 +164,14 @@ class Truth:
     notes: list[str] = field(default_factory=list)
     sample_bounds: dict[str, np.ndarray] = field(default_factory=dict)
     lecture_tolerances: dict[str, Tolerance] = field(default_factory=dict)
+
+    def whole_run(self) -> Truth:
+        """This truth judging every sample (without :data:`JUDGED_UNTIL`)."""
+        return dataclasses.replace(self, values={k: v for k, v in self.values.items() if k != JUDGED_UNTIL})
+
+
+#: the key of a truth's values that ends the window its tolerances judge (:class:`Truth`), s
+JUDGED_UNTIL = "judged_until"
 
 
 @dataclass(frozen=True)

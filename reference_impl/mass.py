@@ -18,9 +18,9 @@ from .shapes import Shape
 def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.float64]:
     """c = Σ mᵢ xᵢ / Σ mᵢ, m.  ``positions_m`` is (n, d), ``masses_kg`` is (n,), all masses > 0.
 
-    Computed as Σ wᵢxᵢ with the weights wᵢ = (mᵢ/M)/Σⱼ(mⱼ/M), M the largest mass: no product or sum
-    overflows where c itself is representable (Σ mᵢxᵢ with masses of 1e308 would, and Σ mᵢ too), each term is
-    at most |xᵢ| and the partial sums at most max|xᵢ|."""
+    Computed as Σ sᵢxᵢ / Σ sᵢ with sᵢ = mᵢ·2⁻ᵉ, 2ᵉ the power of two just above the largest mass: scaling by a
+    power of two is exact, so this is Σ mᵢxᵢ / Σ mᵢ bit for bit wherever that does not overflow, and where it
+    would (masses of 1e308) no product or sum of masses does: sᵢ < 1, Σ sᵢ < n, each term at most |xᵢ|."""
     x = np.asarray(positions_m, dtype=float)
     m = np.asarray(masses_kg, dtype=float)
     if x.ndim != 2 or m.shape != (x.shape[0],):
@@ -31,9 +31,9 @@ def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.f
     divide = mutation.variant("com.divide")
     if mutation.variant("com.sum") == "last":
         return w[-1] * x[-1] / {None: w.sum(), "count": float(len(m)), "none": 1.0}[divide]
-    if divide is None:  # Σ wᵢxᵢ/Σ wᵢ with the weights scaled by the largest (the docstring)
-        s = w / w.max()
-        return ((s / s.sum())[:, None] * x).sum(axis=0)
+    if divide is None:  # Σ sᵢxᵢ/Σ sᵢ, the masses scaled by a power of two (the docstring)
+        s = np.ldexp(w, -int(np.frexp(w.max())[1]))
+        return (s[:, None] * x).sum(axis=0) / s.sum()
     return (w[:, None] * x).sum(axis=0) / {"count": float(len(m)), "none": 1.0}[divide]
 
 

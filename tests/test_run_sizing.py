@@ -125,7 +125,7 @@ def test_a_truth_that_fails_is_reported_as_the_truth_that_ran(monkeypatch, capsy
     monkeypatch.setitem(rigid_body_2d.SPEC.truths, "rigid2d_ode", broken)
     rec = run_case("hovercraft_turn", trajectories=False)
     assert rec["status"] == "error" and rec["values"]["final_position"]
-    assert rec["reason"] == "the truth rigid2d_ode failed: FloatingPointError: the ODE blew up"
+    assert rec["reason"].startswith("the truth rigid2d_ode failed: FloatingPointError: the ODE blew up (at ")
     assert rec["engine_version"]
     with pytest.raises(SystemExit) as exit_:
         main(["run", "hovercraft_turn"])

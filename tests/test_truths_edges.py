@@ -10,13 +10,15 @@ import math
 import mpmath
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from independent_truths import EPS, evaluation_bound, mp_elliptic
 
 from comparisons import elliptic, theory
 from comparisons.evaluate import compute_truth
 from comparisons.run import run_case
-from models import rigid_body_2d, rigid_body_3d_truths
+from models import rigid_body_2d, rigid_body_3d, rigid_body_3d_truths
 from pbm import scenario as catalog
 
 BOX = [10.0 * (0.4 * 0.4 + 0.9 * 0.9) / 12, 10.0 * (0.1 * 0.1 + 0.9 * 0.9) / 12, 10.0 * (0.1 * 0.1 + 0.4 * 0.4) / 12]
@@ -150,12 +152,25 @@ def test_the_flip_tolerance_comes_from_the_flips_own_sensitivity():
     assert rec["values"]["flip_times"][1] < 19.0
 
 
-def test_the_catalogs_own_spins_are_judged_to_the_end():
-    """The catalog's scenarios at their own steps keep the whole run: no pass by the middle axis moves D_b by
-    a third (hard_intermediate_axis at dt = 1e-3: 21 % in 30 s, first order)."""
-    for name in ("torque_free_stable", "torque_free_tumbling", "hard_intermediate_axis"):
-        tr = compute_truth(catalog.get(name).truth, catalog.get(name).request())
-        assert "judged_until" not in tr.values, (name, tr.notes)
+def test_the_catalogs_own_spins_are_judged_as_far_as_first_order_reaches():
+    """The catalog's torque-free scenarios at their own steps: the reference passes each; a run is cut only
+    where a pass by the middle axis moves D_b by more than D_B_FRACTION, and says so (hard_long_horizon: 100 s
+    at dt = 1e-3 moves it by 0.34 at 40.7 s and more later, so it is judged to 44.5 s, its energy and momentum
+    over the 100 s left to its hard case); the flip scenarios are judged to their end (hard_intermediate_axis:
+    21 % in 30 s).  Steps that turn the body by 0.1 rad or more are left to their hard cases."""
+    names = [n for n, sc in catalog.catalog().items() if sc.spec is rigid_body_3d.SPEC]
+    assert len(names) >= 3
+    for name in names:
+        sc = catalog.get(name)
+        tr = compute_truth(sc.truth, sc.request())
+        if "judged_until" in tr.values:
+            assert sc.truth != "torque_free_flips" and any("judged up to" in n for n in tr.notes), (name, tr.notes)
+        req = sc.request()
+        if np.linalg.norm(req.params["omega0"]) * req.dt > 0.1:
+            continue  # a step that turns the body by more than 0.1 rad is outside first-order theory (hard_large_step)
+        rec = run_case(name, "reference", trajectories=False)
+        assert rec["status"] == "ok" and rec["passed"], (name, rec.get("reason"), rec.get("checks"))
+
 
 
 # -- stiff drag on the 2D body ---------------------------------------------------------------------------------
@@ -228,3 +243,23 @@ def test_the_world_momentum_is_judged_in_the_window_too():
     check = next(c for c in rec["checks"] if c["metric"] == "angular_momentum_drift")
     assert check["why"].startswith("up to 10.156") and 0.5 * check["bound"] < check["value"] <= check["bound"]
     assert rec["values"]["angular_momentum_drift"] > check["bound"]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.floats(0.01, 100.0), min_size=3, max_size=3, unique=True),
+       st.lists(st.floats(-6.0, 0.0), min_size=3, max_size=3), st.lists(st.sampled_from([-1.0, 1.0]), min_size=3,
+                                                                           max_size=3), st.floats(-9.0, 1.0))
+def test_the_elliptic_solution_starts_where_omega0_is_each_component_to_its_own_digits(inertia, logs, signs, tiny):
+    """ω(0) = ω₀ component by component, each to 16 ε of itself plus 16 ε of its amplitude: the middle component
+    (whose zeros are the flips) to its own digits however small.  A phase u₀ = 2K − w with w ~ 1e-12 held the
+    middle component (and so the first flip's time) to ε·2K/w ≈ 1e-4 of itself before the phase was kept as −w."""
+    assume(min(abs(a - b) for a in inertia for b in inertia if a != b) > 1e-3 * max(inertia))
+    mid = int(np.argsort(inertia)[1])
+    w0 = [s * 10.0 ** x for s, x in zip(signs, logs)]
+    w0[mid] = signs[mid] * 10.0 ** tiny * max(abs(w) for w in w0)
+    sol = elliptic.solve(inertia, w0)
+    amp = np.zeros(3)
+    amp[list(sol.order)] = np.abs(sol.amplitudes)
+    got = sol.omega(np.array([0.0]))[0]
+    assert np.all(np.abs(got - w0) <= 16 * EPS * (np.abs(w0) + amp * (np.arange(3) != mid))), (
+        got, w0, amp)
