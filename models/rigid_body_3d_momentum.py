@@ -27,6 +27,8 @@ from pbm.model import Tolerance
 from pbm.protocol import Request
 
 from .common import params_key
+from .rigid_body_3d_truths import largest_omega
+
 
 def _derivatives(I: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(ω̇, J(ω), ω̈) of ω̇ = I⁻¹(−ω × Iω) (rad/s², 1/s, rad/s³)."""
@@ -74,32 +76,15 @@ def momentum_error(request: Request, motion, until_s: float = math.inf) -> np.nd
 TURN_FORM_C = 1.0 / 3.0
 
 
-def _largest_omega(I: np.ndarray, w0: np.ndarray) -> float:
-    """max |ω| over the exact torque-free motion, rad/s: |ω|² = Σuᵢ (uᵢ = ωᵢ² ≥ 0) is largest, on the two
-    invariants ΣIᵢuᵢ = 2T and ΣIᵢ²uᵢ = |H|², at a vertex of that set (two uᵢ non-zero at most)."""
-    two_t, h2 = float(np.sum(I * w0 * w0)), float(np.sum((I * w0) ** 2))
-    best = two_t / float(np.min(I))  # valid everywhere (ΣIᵢuᵢ ≥ I_min·Σuᵢ); the vertices give the exact value
-    found = []
-    for i in range(3):
-        for j in range(i + 1, 3):
-            A = np.array([[I[i], I[j]], [I[i] ** 2, I[j] ** 2]])
-            if abs(np.linalg.det(A)) < 1e-12 * float(np.max(I)) ** 3:
-                continue
-            u = np.linalg.solve(A, [two_t, h2])
-            if np.all(u >= -1e-12 * max(two_t / float(np.min(I)), 1e-300)):
-                found.append(float(np.sum(np.maximum(u, 0.0))))
-    return math.sqrt(max(found) if found else best)
-
-
 def turn_form_angle(request: Request, steps) -> np.ndarray:
     """How far the form of the turn can rotate the orientation after ``steps`` steps, rad: each step's rotation
     about ω is off by at most c·θ³ (:data:`TURN_FORM_C`), θ = |ω|·dt ≤ ω_max·dt, and those rotation errors add
     at most (R_k = R_{k−1}·E_k: the angle between two orientations is a bi-invariant distance, so conjugation by
     the later turns keeps each error's size), so steps·c·(ω_max·dt)³ with ω_max the largest |ω| of the exact
-    motion (:func:`_largest_omega`; ×1.25: the scheme's own drift off the invariants and what is left of the
+    motion (:func:`models.rigid_body_3d_truths.largest_omega`; ×1.25: the scheme's own drift off the invariants and what is left of the
     series)."""
     I = np.asarray(request.params["inertia_diagonal"], dtype=float)
-    w_max = _largest_omega(I, np.asarray(request.params["omega0"], dtype=float))
+    w_max = largest_omega(I, np.asarray(request.params["omega0"], dtype=float))
     return theory.REMAINDER_ALLOWANCE * np.asarray(steps, dtype=float) * TURN_FORM_C * (w_max * request.dt) ** 3
 
 

@@ -342,12 +342,30 @@ SECONDS_PER_RADIAN = 3e-3
 SECONDS_FIXED = 0.05
 
 
+def largest_omega(I: np.ndarray, w0: np.ndarray) -> float:
+    """max |ω| over the exact torque-free motion, rad/s: |ω|² = Σuᵢ (uᵢ = ωᵢ² ≥ 0) is largest, on the two
+    invariants ΣIᵢuᵢ = 2T and ΣIᵢ²uᵢ = |H|², at a vertex of that set (two uᵢ non-zero at most)."""
+    two_t, h2 = float(np.sum(I * w0 * w0)), float(np.sum((I * w0) ** 2))
+    best = two_t / float(np.min(I))  # valid everywhere (ΣIᵢuᵢ ≥ I_min·Σuᵢ); the vertices give the exact value
+    found = []
+    for i in range(3):
+        for j in range(i + 1, 3):
+            A = np.array([[I[i], I[j]], [I[i] ** 2, I[j] ** 2]])
+            if abs(np.linalg.det(A)) < 1e-12 * float(np.max(I)) ** 3:
+                continue
+            u = np.linalg.solve(A, [two_t, h2])
+            if np.all(u >= -1e-12 * max(two_t / float(np.min(I)), 1e-300)):
+                found.append(float(np.sum(np.maximum(u, 0.0))))
+    exact = max(found) if found else best
+    return math.sqrt(exact if math.isfinite(exact) else best)
+
+
 def truth_cost(req: Request, general: bool) -> tuple[float, str]:
     """(seconds, why) of the truth before it is computed: the elliptic solution's e₁ integrates one period of
-    the motion (:func:`leading_error`), the general truth the whole run; |ω| ≤ |ω₀|·√(I_max/I_min) (energy)."""
+    the motion (:func:`leading_error`), the general truth the whole run; |ω| at most :func:`largest_omega`."""
     I = np.asarray(req.params["inertia_diagonal"], dtype=float)
     w0 = np.asarray(req.params["omega0"], dtype=float)
-    w_max = float(np.linalg.norm(w0)) * math.sqrt(I.max() / I.min())
+    w_max = largest_omega(I, w0)
     span = req.duration
     if not general:
         sol = elliptic.solve(I, w0)

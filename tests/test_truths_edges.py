@@ -245,7 +245,7 @@ def test_the_world_momentum_is_judged_in_the_window_too():
     assert rec["values"]["angular_momentum_drift"] > check["bound"]
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True, database=None)
 @given(st.lists(st.floats(0.01, 100.0), min_size=3, max_size=3, unique=True),
        st.lists(st.floats(-6.0, 0.0), min_size=3, max_size=3), st.lists(st.sampled_from([-1.0, 1.0]), min_size=3,
                                                                            max_size=3), st.floats(-9.0, 1.0))

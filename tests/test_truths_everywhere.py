@@ -51,6 +51,7 @@ from independent_truths import evaluation_bound, mp_elliptic
 from models.rigid_body_3d_truths import elliptic_why_not, motion
 from pbm import scenario as catalog
 from pbm.errors import PbmError
+from pbm.scenario import SizeError
 from pbm.protocol import Request
 
 SCENARIOS = catalog.catalog()
@@ -256,8 +257,14 @@ def pass_step(sc: catalog.Scenario, p: dict) -> tuple[float | None, float | None
 
 # -- 1 and 2: a record, and the reference passes ----------------------------------------------------------
 
+#: the run-size guard's limit for the draws, s: a truth predicted to take longer (ModelSpec.truth_cost, e.g.
+#: an ODE through 1e8 turns of a fast spin) is refused before it starts, as `pbm run` refuses it
+MAX_SECONDS = 20.0
+
+
 def _record(sc: catalog.Scenario, dt: float | None, ov: dict, T: float | None) -> dict:
-    rec = run_case(sc, "reference", dt=dt, overrides=ov, duration=T, trajectories=False)
+    rec = run_case(sc, "reference", dt=dt, overrides=ov, duration=T, trajectories=False,
+                   limits={"max_seconds": MAX_SECONDS})
     assert "traceback" not in rec, rec.get("traceback")
     assert rec["status"] in ("ok", "failed"), (rec["status"], rec.get("reason"))
     if rec["status"] == "failed":  # only a genuine divergence
@@ -307,8 +314,12 @@ def test_every_draw_gives_a_record_and_the_reference_passes_its_truth(name, data
     # 1. a step from 1e-4 to 10 times the scenario's (at most 1 s): a record, over at most 200 steps and 2 s
     if sc.time is not None:
         dt_any = min(sc.time.dt * 10**log_step, 1.0)
-        rec = _record(sc, dt_any, ov, min(sc.time.duration, 200 * dt_any, 2.0))
-        event("at any step: " + ("ok" if rec["status"] == "ok" else "failed: diverged"))
+        try:
+            rec = _record(sc, dt_any, ov, min(sc.time.duration, 200 * dt_any, 2.0))
+            event("at any step: " + ("ok" if rec["status"] == "ok" else "failed: diverged"))
+        except SizeError as exc:  # refused up front, naming the truth and its predicted cost
+            assert "predicted to take" in str(exc) and "truth" in str(exc), str(exc)
+            event("at any step: refused for the truth's predicted cost")
     # 2. in the tolerances' domain the reference passes
     dt, T = pass_step(sc, params)
     rec = _record(sc, dt, ov, T)
