@@ -344,20 +344,23 @@ SECONDS_FIXED = 0.05
 
 def largest_omega(I: np.ndarray, w0: np.ndarray) -> float:
     """max |ω| over the exact torque-free motion, rad/s: |ω|² = Σuᵢ (uᵢ = ωᵢ² ≥ 0) is largest, on the two
-    invariants ΣIᵢuᵢ = 2T and ΣIᵢ²uᵢ = |H|², at a vertex of that set (two uᵢ non-zero at most)."""
-    two_t, h2 = float(np.sum(I * w0 * w0)), float(np.sum((I * w0) ** 2))
-    best = two_t / float(np.min(I))  # valid everywhere (ΣIᵢuᵢ ≥ I_min·Σuᵢ); the vertices give the exact value
-    found = []
+    invariants ΣIᵢuᵢ = 2T and ΣIᵢ²uᵢ = |H|², at a vertex of that set (two uᵢ non-zero at most).  Worked in
+    units of max Iᵢ and max |ω₀ᵢ| (numbers of order one whatever the magnitudes)."""
+    s = float(np.max(np.abs(w0)))
+    if s == 0:
+        return 0.0
+    J, v = np.asarray(I, dtype=float) / float(np.max(I)), np.asarray(w0, dtype=float) / s
+    two_t, h2 = float(np.sum(J * v * v)), float(np.sum((J * v) ** 2))
+    found = [two_t / float(np.min(J))]  # valid everywhere (ΣJᵢuᵢ ≥ J_min·Σuᵢ); the vertices give the exact value
     for i in range(3):
         for j in range(i + 1, 3):
-            A = np.array([[I[i], I[j]], [I[i] ** 2, I[j] ** 2]])
-            if abs(np.linalg.det(A)) < 1e-12 * float(np.max(I)) ** 3:
+            A = np.array([[J[i], J[j]], [J[i] ** 2, J[j] ** 2]])
+            if abs(np.linalg.det(A)) < 1e-12:
                 continue
             u = np.linalg.solve(A, [two_t, h2])
-            if np.all(u >= -1e-12 * max(two_t / float(np.min(I)), 1e-300)):
+            if np.all(u >= -1e-12 * found[0]):
                 found.append(float(np.sum(np.maximum(u, 0.0))))
-    exact = max(found) if found else best
-    return math.sqrt(exact if math.isfinite(exact) else best)
+    return s * math.sqrt(min(found[0], max(found[1:])) if len(found) > 1 else found[0])
 
 
 def truth_cost(req: Request, general: bool) -> tuple[float, str]:

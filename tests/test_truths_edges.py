@@ -263,3 +263,19 @@ def test_the_elliptic_solution_starts_where_omega0_is_each_component_to_its_own_
     got = sol.omega(np.array([0.0]))[0]
     assert np.all(np.abs(got - w0) <= 16 * EPS * (np.abs(w0) + amp * (np.arange(3) != mid))), (
         got, w0, amp)
+
+
+def test_the_largest_spin_on_the_invariants_is_the_motions_at_any_magnitude():
+    """largest_omega (the truth's cost, the turn's latitude) against the max of |ω| along a DOP853 solution over
+    several periods, on random bodies; and scaled by 1e±100 in I and ω it scales with ω alone (no overflow)."""
+    from scipy.integrate import solve_ivp
+
+    rng = np.random.default_rng(19)
+    for _ in range(6):
+        I, w = rng.uniform(0.1, 3.0, 3), rng.normal(size=3)
+        sol = solve_ivp(rigid_body_3d_truths.euler_rhs(I), (0.0, 100.0), w, rtol=1e-10, atol=1e-12, max_step=0.01)
+        seen = float(np.linalg.norm(sol.y, axis=0).max())
+        got = rigid_body_3d_truths.largest_omega(I, w)
+        assert seen <= got * (1 + 1e-9) and got <= seen * (1 + 1e-6), (I, w, seen, got)
+        for k in (1e100, 1e-100):
+            assert rigid_body_3d_truths.largest_omega(I * k, w / k) == pytest.approx(got / k, rel=1e-12)
