@@ -210,6 +210,14 @@ def _sized_request(sc: catalog.Scenario, job: dict[str, Any]) -> Request:
                       limits=limits)
 
 
+def _truth_used(sc: catalog.Scenario, request: Request) -> str:
+    """The truth computed for the scenario's (its general truth where its assumptions fail)."""
+    try:
+        return sc.spec.truth_used(sc.truth, request)
+    except Exception:  # noqa: BLE001 - naming it must not fail where the truth did
+        return sc.truth
+
+
 def _requested_accuracy(impl: Implementation, job: dict[str, Any]) -> float | None:
     """The target accuracy a run of an error-controlled variant had (the job's, else the engine's default);
     None for every other implementation."""
@@ -266,14 +274,26 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
             phases["engine_s"] += whole[-1]
             phases["engine_cpu_s"] += time.process_time() - c0
 
+    max_s = (job.get("limits") or {}).get("max_seconds")
+    # the truth's cost is predicted from the request alone (ModelSpec.truth_cost): refused before anything runs
+    truth_s, truth_why = (0.0, "") if job.get("survival_only") else sc.spec.truth_cost(sc.truth, request)
+    if max_s is not None and truth_s > max_s:
+        exc = SizeError("seconds", truth_s, max_s, f"the truth {sc.truth} of {sc.name} is predicted to take"
+                                                   f" {truth_s:.3g} s ({truth_why}), more than the limit of {max_s:g} s;"
+                                                   " a shorter --duration takes less")
+        if job.get("oversized") != "skip":
+            raise exc
+        rec.update(status="skipped", reason=f"skipped for size: {exc}")
+        return rec
     try:
         predicted = None
-        max_s = (job.get("limits") or {}).get("max_seconds")
         if job.get("progress") or max_s is not None:
             predicted = predict_seconds(impl, request)
-        if max_s is not None and predicted is not None and predicted > max_s:
-            exc = SizeError("seconds", predicted, max_s, f"{sc.name} on {impl.label} is predicted to take"
-                                                         f" {predicted:.3g} s, more than the limit of {max_s:g} s")
+        if max_s is not None and predicted is not None and predicted + truth_s > max_s:
+            exc = SizeError("seconds", predicted + truth_s, max_s,
+                            f"{sc.name} on {impl.label} is predicted to take {predicted + truth_s:.3g} s"
+                            + (f" ({predicted:.3g} s the run, {truth_s:.3g} s its truth)" if truth_s else "")
+                            + f", more than the limit of {max_s:g} s")
             if job.get("oversized") != "skip":
                 raise exc
             rec.update(status="skipped", reason=f"skipped for size: {exc}")
@@ -311,7 +331,11 @@ def _run_job(job: dict[str, Any]) -> dict[str, Any]:
     except PbmError:
         raise
     except Exception as exc:  # noqa: BLE001 - a truth that cannot be computed is reported, not raised
-        rec.update(status="error", reason=f"truth {sc.truth} failed: {located(exc)}")
+        # the harness's failure, not the implementation's: its answer is kept, the truth that ran is named
+        _result_fields(rec, result)
+        rec.update(status="error", values=to_jsonable(result.values),
+                   reason=f"the truth {_truth_used(sc, request)} failed: {located(exc)}",
+                   traceback=traceback.format_exc(limit=4))
         return rec
     phases["truth_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()

@@ -12,24 +12,22 @@ R_k = R(t_k)·exp([dt·ψ(t_k)]×) with ψ the orientation's error in the body f
 R·dt·(ψ × Iω + I·e) + O(dt²), and its relative drift max_t |H(t) − H(0)|/|H(0)| is at most
 1.25·dt·max_t |ψ × Iω + I·e| / |H| (×1.25 for the O(dt²) remainder, as everywhere) plus the rounding of R
 over the run.  ω(t) is the truth's own motion (Jacobi-elliptic or the ODE); (e, ψ) are integrated by DOP853
-along it, once per parameters (they do not depend on dt).
+along it, once per parameters (they do not depend on dt), in the units of the spin and over one period where ω
+repeats (:func:`models.rigid_body_3d_truths.linear_along`).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from comparisons import theory
 from pbm.model import Tolerance
 from pbm.protocol import Request
 
 from .common import params_key
-
-_CACHE: dict[str, tuple[float, Any]] = {}
+from .rigid_body_3d_truths import largest_omega
 
 
 def _derivatives(I: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -43,26 +41,33 @@ def _derivatives(I: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     return wd, J, J @ wd
 
 
-def momentum_error(request: Request, omega) -> np.ndarray:
-    """|ψ × Iω + I·e| at the request's sample times (kg·m²/s per unit dt), ``omega(t)`` the exact ω (k × 3)."""
+def momentum_error(request: Request, motion, until_s: float = math.inf) -> np.ndarray:
+    """|ψ × Iω + I·e| at the request's sample times up to ``until_s`` (kg·m²/s per unit dt) along the exact
+    ``motion`` (the
+    truth's: ``omega(t)`` (k × 3) and ``omega_at(t)``).  (e, ψ) are carried in the units of the spin
+    (:func:`models.rigid_body_3d_truths.linear_along`: e = S²·ẽ, ψ = S·ψ̃, so the sum is S²·|ψ̃ × Iu + I·ẽ|) and,
+    where ω repeats within the run, over one period of it."""
+    from .rigid_body_3d_truths import _scales, linear_along
+
     p = request.params
     I = np.asarray(p["inertia_diagonal"], dtype=float)
     t = request.sample_times()
-    key = params_key({"inertia_diagonal": p["inertia_diagonal"], "omega0": p["omega0"]})
-    cached = _CACHE.get(key)
-    if cached is None or cached[0] < t[-1]:
-        def rhs(s: float, z: np.ndarray) -> np.ndarray:
-            w = omega(s)[0]
-            wd, J, wdd = _derivatives(I, w)
-            e, psi = z[:3], z[3:]
-            return np.concatenate([J @ e - 0.5 * wdd, -np.cross(w, psi) + e + 0.5 * wd])
+    t = t[t <= until_s]
+    S = _scales(motion, I)[0]
 
-        sol = solve_ivp(rhs, (0.0, float(t[-1])), np.zeros(6), method="DOP853", rtol=1e-8, atol=1e-12,
-                        dense_output=True)
-        cached = _CACHE[key] = (float(t[-1]), sol.sol)
-    z = cached[1](t).T
-    w = omega(t)
-    return np.linalg.norm(np.cross(z[:, 3:], I * w) + I * z[:, :3], axis=1)
+    def A(u):
+        wd, J, _ = _derivatives(I, u)
+        cross = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+        return np.block([[J, np.zeros((3, 3))], [np.eye(3), -cross]])
+
+    def b(u):
+        wd, _, wdd = _derivatives(I, u)
+        return np.concatenate([-0.5 * wdd, 0.5 * wd])
+
+    key = ("momentum", params_key({"inertia_diagonal": p["inertia_diagonal"], "omega0": p["omega0"]}))
+    z = linear_along(motion, I, t, key, A, b, 6)
+    u = motion.omega(t) / S
+    return S * S * np.linalg.norm(np.cross(z[:, 3:], I * u) + I * z[:, :3], axis=1)
 
 
 #: the turn by the new ω may be made exactly (θ = |ω|·dt) or by a consistent step whose angle is θ − c·θ³ + …:
@@ -71,32 +76,15 @@ def momentum_error(request: Request, omega) -> np.ndarray:
 TURN_FORM_C = 1.0 / 3.0
 
 
-def _largest_omega(I: np.ndarray, w0: np.ndarray) -> float:
-    """max |ω| over the exact torque-free motion, rad/s: |ω|² = Σuᵢ (uᵢ = ωᵢ² ≥ 0) is largest, on the two
-    invariants ΣIᵢuᵢ = 2T and ΣIᵢ²uᵢ = |H|², at a vertex of that set (two uᵢ non-zero at most)."""
-    two_t, h2 = float(np.sum(I * w0 * w0)), float(np.sum((I * w0) ** 2))
-    best = two_t / float(np.min(I))  # valid everywhere (ΣIᵢuᵢ ≥ I_min·Σuᵢ); the vertices give the exact value
-    found = []
-    for i in range(3):
-        for j in range(i + 1, 3):
-            A = np.array([[I[i], I[j]], [I[i] ** 2, I[j] ** 2]])
-            if abs(np.linalg.det(A)) < 1e-12 * float(np.max(I)) ** 3:
-                continue
-            u = np.linalg.solve(A, [two_t, h2])
-            if np.all(u >= -1e-12 * max(two_t / float(np.min(I)), 1e-300)):
-                found.append(float(np.sum(np.maximum(u, 0.0))))
-    return math.sqrt(max(found) if found else best)
-
-
 def turn_form_angle(request: Request, steps) -> np.ndarray:
     """How far the form of the turn can rotate the orientation after ``steps`` steps, rad: each step's rotation
     about ω is off by at most c·θ³ (:data:`TURN_FORM_C`), θ = |ω|·dt ≤ ω_max·dt, and those rotation errors add
     at most (R_k = R_{k−1}·E_k: the angle between two orientations is a bi-invariant distance, so conjugation by
     the later turns keeps each error's size), so steps·c·(ω_max·dt)³ with ω_max the largest |ω| of the exact
-    motion (:func:`_largest_omega`; ×1.25: the scheme's own drift off the invariants and what is left of the
+    motion (:func:`models.rigid_body_3d_truths.largest_omega`; ×1.25: the scheme's own drift off the invariants and what is left of the
     series)."""
     I = np.asarray(request.params["inertia_diagonal"], dtype=float)
-    w_max = _largest_omega(I, np.asarray(request.params["omega0"], dtype=float))
+    w_max = largest_omega(I, np.asarray(request.params["omega0"], dtype=float))
     return theory.REMAINDER_ALLOWANCE * np.asarray(steps, dtype=float) * TURN_FORM_C * (w_max * request.dt) ** 3
 
 
@@ -119,14 +107,16 @@ def turn_form_drift(request: Request, omega) -> float:
     return theory.REMAINDER_ALLOWANCE * TURN_FORM_C * request.dt ** 3 * float(per)
 
 
-def momentum_drift_tolerance(request: Request, omega) -> Tolerance:
-    """The bound on ``angular_momentum_drift`` (module docstring), relative to |H|."""
+def momentum_drift_tolerance(request: Request, motion, until_s: float = math.inf) -> Tolerance:
+    """The bound on ``angular_momentum_drift`` (module docstring), relative to |H|, over the samples up to
+    ``until_s`` (the truth's judged time: beyond it the first-order theory does not hold)."""
     I = np.asarray(request.params["inertia_diagonal"], dtype=float)
     H = float(np.linalg.norm(I * np.asarray(request.params["omega0"], dtype=float)))
-    lead = float(np.max(momentum_error(request, omega))) * request.dt / H
-    turn = turn_form_drift(request, omega) / H
+    lead = float(np.max(momentum_error(request, motion, until_s))) * request.dt / H
+    turn = turn_form_drift(request, motion.omega) / H
     return Tolerance(theory.REMAINDER_ALLOWANCE * lead + turn + theory.roundoff(request.steps, 1.0),
-                     f"the slides' step turns the orientation by the new ω: H = R·I·ω drifts by dt·|ψ × Iω + I·e| ="
+                     (f"up to {until_s:.6g} s: " if math.isfinite(until_s) else "")
+                     + f"the slides' step turns the orientation by the new ω: H = R·I·ω drifts by dt·|ψ × Iω + I·e| ="
                      f" {lead:.3g} of |H| at most (e the error of ω, ψ the orientation's, from their variational"
                      f" equations along the exact motion) ×{theory.REMAINDER_ALLOWANCE}, plus {turn:.2g} for the form"
                      " of the turn (exact or a consistent first-order step: θ − c·θ³ per step, c ≤ 1/3) and rounding")

@@ -21,7 +21,8 @@ Rules for writing a model
 5. Register each analytic truth in :attr:`~ModelSpec.truths` (name → function of the request returning a
    :class:`Truth` with values, series at the sample times and tolerances with their reasons).
    :meth:`~ModelSpec.why_not` says when a truth's assumptions do not hold for a request;
-   :meth:`~ModelSpec.truth` then uses the model's general truth.  A truth never imports the reference, and
+   :meth:`~ModelSpec.truth` then uses the model's general truth; :meth:`~ModelSpec.truth_cost` predicts
+   the time of a truth that is not a closed form.  A truth never imports the reference, and
    each names the independent computation it is checked against (:attr:`~ModelSpec.truth_checks`, a
    :class:`TruthCheck`: a closed form against a tight ODE solution or high-precision arithmetic, in a test).
 6. Declare the metrics (:class:`Metric`, with units) and the primary one for sweeps
@@ -59,6 +60,7 @@ from __future__ import annotations
 import inspect
 import math
 from collections.abc import Callable, Mapping
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -83,6 +85,9 @@ class ParamSpec:
     choices: tuple[str, ...] | None = None
     required: bool = True
     hidden: bool = False  # made by the harness (derive), not settable
+    #: the value's shape where its count is free: ("n", 3) any number n ≥ 1 of 3-vectors, ("n",) of numbers;
+    #: None: the shape of the scenario's value (a list keeps its length, a list of vectors their lengths too)
+    shape: tuple[int | str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -148,6 +153,9 @@ class Truth:
     series first goes wrong); the scalar ``tolerances`` alone score.  ``lecture_tolerances`` bound what only the
     lecture's own scheme meets (the step at which it records each impact): grading scores them, as the
     protocol asks for that scheme; the report's engines, which use others, are not judged by them.
+    ``values[JUDGED_UNTIL]``, where a truth has it, is the time (s) up to which its tolerances' theory
+    predicts the lecture scheme (a spin near the middle axis): its metrics judge the samples up to it, while
+    an error-controlled run's accuracy contract, which promises the whole run, is judged on :meth:`whole_run`.
     """
 
     values: dict[str, Any]
@@ -156,6 +164,14 @@ class Truth:
     notes: list[str] = field(default_factory=list)
     sample_bounds: dict[str, np.ndarray] = field(default_factory=dict)
     lecture_tolerances: dict[str, Tolerance] = field(default_factory=dict)
+
+    def whole_run(self) -> Truth:
+        """This truth judging every sample (without :data:`JUDGED_UNTIL`)."""
+        return dataclasses.replace(self, values={k: v for k, v in self.values.items() if k != JUDGED_UNTIL})
+
+
+#: the key of a truth's values that ends the window its tolerances judge (:class:`Truth`), s
+JUDGED_UNTIL = "judged_until"
 
 
 @dataclass(frozen=True)
@@ -335,9 +351,23 @@ class ModelSpec:
         """Raise ValueError for parameters that are each in range but wrong together (default: none)."""
 
     # -- truths ---------------------------------------------------------------------------------------
+    def truth_cost(self, truth: str, request: Request) -> tuple[float, str]:
+        """(seconds, why): how long computing ``truth`` (or the general truth it falls back to) for
+        ``request`` should take, within a factor of a few, predicted from the request alone before anything
+        is computed, and what drives it (default: (0, ""), a closed form).  A run whose truth is predicted
+        to take longer than its limit is refused before it starts, with that reason."""
+        return 0.0, ""
+
     def why_not(self, truth: str, request: Request) -> str | None:
         """None if ``truth``'s assumptions hold for ``request``, else why not (default: they hold)."""
         return None
+
+    def truth_used(self, name: str, request: Request) -> str:
+        """The name of the truth :meth:`truth` computes for ``name``: itself, or the general truth where
+        ``name``'s assumptions fail (what a failure of it is reported as)."""
+        if self.general_truth is not None and self.why_not(name, request) is not None:
+            return self.general_truth
+        return name
 
     def truth(self, name: str, request: Request) -> Truth:
         """The truth ``name`` for ``request``, or the general truth where its assumptions fail."""

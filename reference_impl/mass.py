@@ -16,7 +16,11 @@ from .shapes import Shape
 
 
 def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.float64]:
-    """c = Σ mᵢ xᵢ / Σ mᵢ, m.  ``positions_m`` is (n, d), ``masses_kg`` is (n,), all masses > 0."""
+    """c = Σ mᵢ xᵢ / Σ mᵢ, m.  ``positions_m`` is (n, d), ``masses_kg`` is (n,), all masses > 0.
+
+    Computed as Σ sᵢxᵢ / Σ sᵢ with sᵢ = mᵢ·2⁻ᵉ, 2ᵉ the power of two just above the largest mass: scaling by a
+    power of two is exact, so this is Σ mᵢxᵢ / Σ mᵢ bit for bit wherever that does not overflow, and where it
+    would (masses of 1e308) no product or sum of masses does: sᵢ < 1, Σ sᵢ < n, each term at most |xᵢ|."""
     x = np.asarray(positions_m, dtype=float)
     m = np.asarray(masses_kg, dtype=float)
     if x.ndim != 2 or m.shape != (x.shape[0],):
@@ -24,10 +28,13 @@ def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.f
     if np.any(m <= 0):
         raise ValueError("every mass must be positive (kg)")
     w = np.ones_like(m) if mutation.variant("com.weights") == "count" else m  # (mistake operators: pbm.mutation)
-    below = {None: w.sum(), "count": float(len(m)), "none": 1.0}[mutation.variant("com.divide")]
+    divide = mutation.variant("com.divide")
     if mutation.variant("com.sum") == "last":
-        return w[-1] * x[-1] / below
-    return (w[:, None] * x).sum(axis=0) / below
+        return w[-1] * x[-1] / {None: w.sum(), "count": float(len(m)), "none": 1.0}[divide]
+    if divide is None:  # Σ sᵢxᵢ/Σ sᵢ, the masses scaled by a power of two (the docstring)
+        s = np.ldexp(w, -int(np.frexp(w.max())[1]))
+        return (s[:, None] * x).sum(axis=0) / s.sum()
+    return (w[:, None] * x).sum(axis=0) / {"count": float(len(m)), "none": 1.0}[divide]
 
 
 def total_mass(masses_kg: ArrayLike) -> float:

@@ -85,10 +85,10 @@ def test_the_reference_meets_the_angular_momentum_bound_and_its_leading_term(nam
 
 
 def _motion(req):
-    from models.rigid_body_3d import _motion
+    from models.rigid_body_3d import motion
 
     spec = registry.model("rigid_body_3d")
-    return _motion(req, spec.why_not("torque_free", req) is not None).omega
+    return motion(req, spec.why_not("torque_free", req) is not None)
 
 
 def test_the_orientation_turned_on_the_wrong_side_breaks_the_bound():
