@@ -8,7 +8,7 @@ import time
 
 from comparisons import theory
 from comparisons.evaluate import compute_truth
-from models import rigid_body_2d, rigid_body_3d_truths
+from models import rigid_body_2d_truths, rigid_body_3d_truths
 from pbm import scenario as catalog
 
 CASES = [
@@ -27,7 +27,7 @@ QUICK = CASES[:1] + CASES[3:6]
 
 def _clear() -> None:
     """Forget every kept solution, so each case is timed from nothing."""
-    for cache in (theory._DENSE, rigid_body_2d._ODE_CACHE, rigid_body_2d._E2_CACHE, rigid_body_3d_truths._ALONG):
+    for cache in (theory._DENSE, rigid_body_2d_truths._ODE_CACHE, rigid_body_2d_truths._E2_CACHE, rigid_body_3d_truths._ALONG):
         cache.clear()
 
 

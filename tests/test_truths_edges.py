@@ -18,7 +18,7 @@ from independent_truths import EPS, evaluation_bound, mp_elliptic
 from comparisons import elliptic, theory
 from comparisons.evaluate import compute_truth
 from comparisons.run import run_case
-from models import rigid_body_2d, rigid_body_3d, rigid_body_3d_truths
+from models import rigid_body_2d, rigid_body_2d_truths, rigid_body_3d, rigid_body_3d_truths
 from pbm import scenario as catalog
 
 BOX = [10.0 * (0.4 * 0.4 + 0.9 * 0.9) / 12, 10.0 * (0.1 * 0.1 + 0.9 * 0.9) / 12, 10.0 * (0.1 * 0.1 + 0.4 * 0.4) / 12]
@@ -197,9 +197,9 @@ def test_the_stiff_error_equations_take_a_bounded_number_of_steps():
     noise passed for error and LSODA took 2e5 steps for k/I = 1e5 (the 150 s of the issue); with the
     tolerance set from e₂'s own size (theory.solve_pieces) a few hundred."""
     req = catalog.get("constant_torque_spin").request(overrides={"inertia": 1e-3, "kd": 100.0}, duration=1.0)
-    rigid_body_2d._E2_CACHE.clear()
+    rigid_body_2d_truths._E2_CACHE.clear()
     rigid_body_2d.second_order_error(req.params, req.sample_times())
-    steps = sum(len(piece.ts) for _, _, piece in rigid_body_2d._E2_CACHE[rigid_body_2d.params_key(req.params)][1])
+    steps = sum(len(piece.ts) for _, _, piece in rigid_body_2d_truths._E2_CACHE[rigid_body_2d_truths.params_key(req.params)][1])
     assert steps < 5000, steps
 
 
