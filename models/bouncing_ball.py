@@ -110,6 +110,18 @@ def lecture_impacts(params: dict, dt: float, steps: int, n: int) -> tuple[list[f
     return times, ambiguous
 
 
+def _impact_step_error(i) -> float:
+    """max |tₙ − tₙ,lecture| over the lecture's impacts (NaN where fewer are reported); inf where more are reported
+    than the lecture's scheme records in the run (an impact while the ball lies on the ground), unless the
+    lecture's next impact falls at the step after the last, where rounding could move it into the run."""
+    got, want = i.values.get("impact_times"), i.truth.values["lecture_impact_times"]
+    if isinstance(got, list) and len(got) > len(want):
+        r = i.request
+        if len(lecture_impacts(r.params, r.dt, r.steps + 1, int(r.params["n_apex"]))[0]) == len(want):
+            return math.inf
+    return list_err(got, want)
+
+
 def bounce_truth(req: Request) -> Truth:
     """Apex heights e^(2k)·v₁²/(2g) and impact times t₁, tₖ₊₁ = tₖ + 2eᵏv₁/g (:func:`bounce_events`), each
     listed where an implementation within the tolerance has certainly recorded it by the end of the run."""
@@ -265,8 +277,8 @@ class BouncingBall(ModelSpec):
                lambda i: list_err(i.values.get("impact_times"), i.truth.values["impact_times"]),
                value_keys=("impact_times",)),
         Metric("impact_step_error_max", "s", "max over impacts of |tₙ − tₙ,lecture|: each impact at the step where"
-               " the lecture's semi-implicit Euler with the slides' bounce records it",
-               lambda i: list_err(i.values.get("impact_times"), i.truth.values["lecture_impact_times"])),
+               " the lecture's semi-implicit Euler with the slides' bounce records it, and none where it records"
+               " none (a ball lying on the ground makes no impact)", _impact_step_error),
     )
     primary = ("apex_height_error_max", 1e-3)
     plot = Plot("position", "height of the lowest point (m)", index=1, hlines="apex_heights",

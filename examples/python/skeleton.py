@@ -38,7 +38,8 @@ def particle_system(req):
 
 def bouncing_ball(req):
     """The slides' bounce (1.3): after each step, if y < 0 then y ← −e·y and, if vy < 0, vy ← −e·vy
-    (e = params restitution; that is an impact at time k·dt).  An apex is recorded when vy turns from
+    (e = params restitution; that is an impact at time k·dt, unless the ball was lying on the ground when
+    the step began: y ≤ 0 and vy = 0, as with e = 0).  An apex is recorded when vy turns from
     > 0 to ≤ 0 after the first impact: the highest y since the last impact.
 
     values: apex_heights, impact_times (the first params n_apex of each), final_position, final_velocity
@@ -48,10 +49,9 @@ def bouncing_ball(req):
 
 
 def rigid_body_2d(req):
-    """The hovercraft (1.6).  Engines (local frame, r = where the force acts, f = the force):
-    LEFT_THRUST r (−1, −1) f (0, 1); RIGHT_THRUST r (1, −1) f (0, 1); RIGHT_SIDE r (1, 1) f (−1, 0);
-    FRONT_BRAKE r (0, 1.5) f (0, −1); LEFT_SIDE r (−1, 1) f (1, 0).
-    An engine is on at step k if a segment of params schedule has start ≤ k·dt < end and lists it.
+    """The hovercraft (1.6).  The thrusters arrive in params thrusters, each {name, position r (where the
+    force acts), force f}, in the local frame (the slides' five in every catalog scenario).  A thruster is
+    on at step k if a segment of params schedule has start ≤ k·dt < end and lists it under "thrusters".
     Each step: F = Σ R(Ω)f, τ = applied_torque + Σ (r × f)_z, F −= kd·v, τ −= kd·ω, then
     v ← v + F/m·dt, x ← x + v·dt, ω ← ω + τ/I·dt, Ω ← Ω + ω·dt.
 

@@ -3,7 +3,7 @@
 The grader calls ``run(request)`` once per request and expects a dict
 ``{"values": {...}, "trajectory": {...}}``.  Every model follows the lecture (Physics-based modeling,
 Part 1): semi-implicit Euler — v ← v + a·dt, then x ← x + v·dt with the *new* v — for everything that
-moves, the slides' bounce, the hovercraft's five engines with linear drag, and the StopWatch.
+moves, the slides' bounce, the hovercraft with the request's thrusters and linear drag, and the StopWatch.
 
 Try it:  pbm run free_fall --engine student:examples/python/solution.py
 Grade it: pbm grade examples/python/solution.py
@@ -67,7 +67,8 @@ def particle_system(req):
 
 
 def bouncing_ball(req):
-    """The slides' CParticle::simulate: after the step, if y < 0 then y ← −e·y and, if vy < 0, vy ← −e·vy."""
+    """The slides' CParticle::simulate: after the step, if y < 0 then y ← −e·y and, if vy < 0, vy ← −e·vy
+    (an impact, unless the ball was lying on the ground when the step began: y ≤ 0 and vy = 0)."""
     p, dt, e = req["params"], req["dt"], req["params"]["restitution"]
     x, v, g = list(p["x0"]), list(p["v0"]), p["g"]
     samples = set(req["sample_steps"])
@@ -75,13 +76,14 @@ def bouncing_ball(req):
     apexes, impacts = [], []
     top, prev_vy = x[1], v[1]
     for k in range(1, req["steps"] + 1):
+        lying = x[1] <= 0 and v[1] == 0  # on the ground at rest (e = 0): its flips are not impacts
         x, v = step_particle(x, v, g, dt)
         impact = False
         if x[1] < 0:
             x[1] = -e * x[1]
             if v[1] < 0:
                 v[1] = -e * v[1]
-                impact = True
+                impact = not lying
         if impact:
             impacts.append(k * dt)
         if prev_vy > 0 >= v[1] and impacts:  # rising → falling after an impact: the highest point is an apex
@@ -99,22 +101,18 @@ def bouncing_ball(req):
 
 # -- 1.6: the 2D rigid body and the hovercraft ------------------------------------------------------
 
-#: name, where the force acts (local frame, m), the force (local frame, N) — the slides' Hovercraft.cpp
-ENGINES = [
-    ("LEFT_THRUST", (-1.0, -1.0), (0.0, 1.0)),
-    ("RIGHT_THRUST", (1.0, -1.0), (0.0, 1.0)),
-    ("RIGHT_SIDE", (1.0, 1.0), (-1.0, 0.0)),
-    ("FRONT_BRAKE", (0.0, 1.5), (0.0, -1.0)),
-    ("LEFT_SIDE", (-1.0, 1.0), (1.0, 0.0)),
-]
+def thrusters_of(params):
+    """The request's thrusters as (name, r, f): where each force acts and the force, in the local frame."""
+    return [(t["name"], t["position"], t["force"]) for t in params["thrusters"]]
 
 
-def engines_on(schedule, t):
-    """Engines on at time t: a segment {start, end, engines} is on for start ≤ t < end."""
+def thrusters_on(schedule, t):
+    """Thrusters on at time t: a segment {start, end, thrusters} is on for start ≤ t < end (a schedule of an
+    earlier version of the protocol names them under "engines")."""
     on = set()
     for seg in schedule:
         if seg["start"] <= t < seg["end"]:
-            on.update(seg["engines"])
+            on.update(seg.get("thrusters", seg.get("engines", [])))
     return on
 
 
@@ -124,14 +122,15 @@ def rigid_body_2d(req):
     m, inertia, kd = p["mass"], p["inertia"], p["kd"]
     x, v = list(p["x0"]), list(p["v0"])
     angle, omega = p["angle0"], p["omega0"]
+    thrusters = thrusters_of(p)
     samples = set(req["sample_steps"])
     traj = {"t": [0.0], "position": [[x[0], x[1], 0.0]], "velocity": [[v[0], v[1], 0.0]],
             "angle": [angle], "angular_velocity": [omega]}
     for k in range(req["steps"]):
-        on = engines_on(p["schedule"], k * dt)
+        on = thrusters_on(p["schedule"], k * dt)
         c, s = math.cos(angle), math.sin(angle)
         fx, fy, torque = 0.0, 0.0, p["applied_torque"]
-        for name, r, f in ENGINES:
+        for name, r, f in thrusters:
             if name in on:
                 fx += c * f[0] - s * f[1]  # the local force turned into the world frame
                 fy += s * f[0] + c * f[1]
@@ -165,7 +164,9 @@ def quat_mul(a, b):
 
 def quat_step(q, w, dt):
     """q ← q ⊗ exp(ω·dt/2): rotate by ω·dt about the body axis ω (exact for the step), renormalised."""
-    th = math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2) * dt
+    th = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]) * dt  # a diverging run gives inf, not OverflowError
+    if not math.isfinite(th):
+        return [math.nan] * 4
     if th < 1e-12:
         dq = [1.0, 0.5 * w[0] * dt, 0.5 * w[1] * dt, 0.5 * w[2] * dt]
     else:

@@ -48,13 +48,16 @@ static Json particle(const Json& req) {
 // values: final_position, final_velocity (means), final_positions (n x 3).
 static Json particle_system(const Json&) { return not_implemented("particle_system"); }
 
-// The bounce: after each step, if y < 0 then y <- -e*y and, if vy < 0, vy <- -e*vy (an impact at k*dt).
+// The bounce: after each step, if y < 0 then y <- -e*y and, if vy < 0, vy <- -e*vy (an impact at k*dt,
+// unless the ball was lying on the ground when the step began: y <= 0 and vy == 0, as with e = 0).
 // An apex (highest y since the last impact) is recorded when vy turns from > 0 to <= 0 after the first impact.
 // values: apex_heights, impact_times (first params n_apex), final_position, final_velocity;
 // trajectory: t, position, velocity.
 static Json bouncing_ball(const Json&) { return not_implemented("bouncing_ball"); }
 
-// The hovercraft: F = sum R(angle) f, tau = applied_torque + sum (r x f)_z over the engines on at k*dt,
+// The hovercraft: the thrusters arrive in params thrusters ({name, position r, force f}, local frame); a
+// schedule segment {start, end, thrusters} switches its thrusters on for start <= t < end.
+// F = sum R(angle) f, tau = applied_torque + sum (r x f)_z over the thrusters on at k*dt,
 // F -= kd*v, tau -= kd*omega, then v += F/m*dt, x += v*dt, omega += tau/I*dt, angle += omega*dt.
 // values: final_position, final_velocity ((x, y, 0)), final_angle, final_angular_velocity;
 // trajectory: t, position, velocity, angle, angular_velocity.

@@ -102,11 +102,12 @@ inline Json bouncing_ball(const Json& req) {
     std::vector<Vec3> xs{x}, vs{v};
     double top = x[1], prev_vy = v[1];
     for (int k = 1; k <= steps; ++k) {
+        bool lying = x[1] <= 0 && v[1] == 0;  // on the ground at rest (e = 0): its flips are not impacts
         step_particle(x, v, g, dt);
         bool impact = false;
         if (x[1] < 0) {
             x[1] = -e * x[1];
-            if (v[1] < 0) { v[1] = -e * v[1]; impact = true; }
+            if (v[1] < 0) { v[1] = -e * v[1]; impact = !lying; }
         }
         if (impact) impacts.push_back(k * dt);
         if (prev_vy > 0 && v[1] <= 0 && !impacts.empty()) apexes.push_back(top);  // rising -> falling after an impact
@@ -129,21 +130,24 @@ inline Json bouncing_ball(const Json& req) {
 
 // -- 1.6: the 2D rigid body and the hovercraft (the slides' Hovercraft.cpp) -------------------------
 
-struct Engine { const char* name; double rx, ry, fx, fy; };  // where the force acts and the force (local frame)
-const Engine ENGINES[] = {
-    {"LEFT_THRUST", -1.0, -1.0, 0.0, 1.0},
-    {"RIGHT_THRUST", 1.0, -1.0, 0.0, 1.0},
-    {"RIGHT_SIDE", 1.0, 1.0, -1.0, 0.0},
-    {"FRONT_BRAKE", 0.0, 1.5, 0.0, -1.0},
-    {"LEFT_SIDE", -1.0, 1.0, 1.0, 0.0},
-};
+struct Thruster { std::string name; double rx, ry, fx, fy; };  // where the force acts and the force (local frame)
 
-// Engines on at time t: a segment {start, end, engines} switches its engines on for start <= t < end.
-inline std::vector<std::string> engines_on(const Json& schedule, double t) {
+// The request's thrusters: params thrusters = [{name, position [x, y], force [x, y]}, ...].
+inline std::vector<Thruster> thrusters_of(const Json& p) {
+    std::vector<Thruster> out;
+    for (const Json& t : p["thrusters"].items())
+        out.push_back({t["name"].string(), t["position"][0].number(), t["position"][1].number(),
+                       t["force"][0].number(), t["force"][1].number()});
+    return out;
+}
+
+// Thrusters on at time t: a segment {start, end, thrusters} switches its thrusters on for start <= t < end
+// (a schedule of an earlier version of the protocol names them under "engines").
+inline std::vector<std::string> thrusters_on(const Json& schedule, double t) {
     std::vector<std::string> on;
     for (const Json& seg : schedule.items())
         if (seg["start"].number() <= t && t < seg["end"].number())
-            for (const Json& e : seg["engines"].items()) on.push_back(e.string());
+            for (const Json& e : seg[seg.has("thrusters") ? "thrusters" : "engines"].items()) on.push_back(e.string());
     return on;
 }
 
@@ -158,14 +162,15 @@ inline Json rigid_body_2d(const Json& req) {
     double m = p["mass"].number(), inertia = p["inertia"].number(), kd = p["kd"].number();
     double x[2] = {p["x0"][0].number(), p["x0"][1].number()}, v[2] = {p["v0"][0].number(), p["v0"][1].number()};
     double angle = p["angle0"].number(), omega = p["omega0"].number();
+    const std::vector<Thruster> thrusters = thrusters_of(p);
     std::vector<bool> sample = sample_mask(req);
     std::vector<double> ts{0.0}, angles{angle}, omegas{omega};
     std::vector<Vec3> xs{{x[0], x[1], 0.0}}, vs{{v[0], v[1], 0.0}};
     for (int k = 0; k < steps; ++k) {
-        std::vector<std::string> on = engines_on(p["schedule"], k * dt);
+        std::vector<std::string> on = thrusters_on(p["schedule"], k * dt);
         double c = std::cos(angle), s = std::sin(angle);
         double fx = 0.0, fy = 0.0, torque = p["applied_torque"].number();
-        for (const Engine& en : ENGINES) {
+        for (const Thruster& en : thrusters) {
             if (!contains(on, en.name)) continue;
             fx += c * en.fx - s * en.fy;  // the local force turned into the world frame
             fy += s * en.fx + c * en.fy;
