@@ -185,6 +185,42 @@ def published(model: str) -> dict[str, list[Any]]:
     return out
 
 
+def _numeric(x: Any) -> bool:
+    if isinstance(x, list):
+        return bool(x) and all(_numeric(c) for c in x)
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def tables(model: str) -> dict[str, tuple[str, ...]]:
+    """The per-index tables the model's catalog scenarios give (param → fields; :func:`pbm.slips.table_operators`):
+    a list of two or more records, by its numeric fields where it has two or more (the thrusters' position and
+    force); a list of two or more rows, or of numbers, that has a partner of its length in every scenario that
+    gives it (the masses and the positions), a list of three numbers only where that partner is not a
+    3-vector's length everywhere (a vector is not a table)."""
+    out: dict[str, tuple[str, ...]] = {}
+    dropped: set[str] = set()
+    for sc in catalog.catalog().values():
+        if sc.model != model or sc.hard_case:
+            continue
+        params = sc.request().params
+        lists = {k: v for k, v in params.items() if isinstance(v, list) and len(v) >= 2}
+        for k, v in lists.items():
+            if all(isinstance(r, dict) for r in v):
+                fields = tuple(f for f in v[0] if all(_numeric(r.get(f)) for r in v))
+                if len(fields) >= 2:
+                    out[k] = fields
+                continue
+            rows = all(isinstance(r, list) for r in v)
+            numbers = all(isinstance(r, (int, float)) and not isinstance(r, bool) for r in v)
+            partners = [o for o, w in lists.items() if o != k and len(w) == len(v)
+                        and (rows or all(isinstance(r, list) for r in w))]
+            if not (rows or numbers) or not partners or (numbers and len(v) == 3):
+                dropped.add(k)
+            elif k not in out:
+                out[k] = ()
+    return {k: f for k, f in out.items() if k not in dropped}
+
+
 def _mutant_answer(op: mutation.Operator, case: Any, scheme_impl: Implementation, scheme: str,
                    seen: set[str]) -> dict[str, Any] | None:
     """What the scheme answers to the case's request with ``op`` applied, or None where ``op`` changes nothing
@@ -209,6 +245,16 @@ def _mutant_answer(op: mutation.Operator, case: Any, scheme_impl: Implementation
         if params is None:
             return None
         result = _run(scheme_impl, replace(request, params=params))
+    elif op.request is not None:
+        other = op.request(request)
+        if other is None:
+            return None
+        result = _run(scheme_impl, other)
+        if result is not None and result.trajectory and "t" in result.trajectory:
+            # the student's loop labels its samples with the request's own times (informational)
+            t = request.sample_times()
+            if len(result.trajectory["t"]) == len(t):
+                result.trajectory["t"] = t.tolist()
     else:
         changed = op.answer(request.params, ref["values"], ref["trajectory"])
         return None if changed is None else {"values": changed[0], "trajectory": changed[1]}
@@ -237,7 +283,7 @@ def compute(cases: list[Any], engine: Callable[[str], Implementation]) -> dict[s
         by_model.setdefault(c.model, []).append(c)
     for model, mine in by_model.items():
         spec = registry.model(model)
-        ops = mutation.operators(spec, published(model))
+        ops = mutation.operators(spec, published(model), tables(model))
         for case in mine:
             for scheme in spec.schemes:
                 impl = engine(scheme.implementation)

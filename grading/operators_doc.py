@@ -15,7 +15,7 @@ from pathlib import Path
 
 from pbm import mutation, registry
 
-from .mutants import published
+from .mutants import published, tables
 from .plan import Plan, build
 from .rubric import load
 
@@ -31,7 +31,7 @@ def operators_block(plan: Plan) -> str:
     out = []
     for model in sorted(plan.causes, key=lambda m: registry.model(m).order):
         spec = registry.model(model)
-        ops = {op.key: op for op in mutation.operators(spec, published(model))}
+        ops = {op.key: op for op in mutation.operators(spec, published(model), tables(model))}
         causes = plan.causes[model]
         shown = [ops[k] for c in causes for k in c.operators]
         dead = [k for k in ops if k not in {o.key for o in shown}]

@@ -301,7 +301,9 @@ class BouncingBall(ModelSpec):
                         " bounce", ("before_move", ("with the bounce handled at the start of each step, before the"
                                                    " move (so each impact is found a step later)"))),
         mutation.choice("bounce.apex", "the apex height", "the apex is the highest y since the last impact",
-                        ("turn", "with each apex taken as the height at the step where vy turns")),
+                        ("turn", "with each apex taken as the height at the step where vy turns"),
+                        ("not_reset", "with the highest y never reset at an impact (each apex the highest y"
+                                      " since the start)")),
         *RUN_SITES,
     )
     constants = {"g": ("g", "m/s²"), "restitution": ("e", ""), "v0": ("v₀", "m/s")}

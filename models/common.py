@@ -114,7 +114,9 @@ def first_order_sample_bounds(e1_norms: np.ndarray, dt: float, steps: int, scale
 #: semi-implicit Euler on a particle (reference_impl.particles): the update order and the gravity term
 EULER_SITES = (
     mutation.choice("euler.update", "the update order", "v ← v + g·dt, then x ← x + v·dt with the new v",
-                    ("explicit", "with x moved by the velocity from before the step (explicit Euler)")),
+                    ("explicit", "with x moved by the velocity from before the step (explicit Euler)"),
+                    ("taylor", "with an extra ½·g·dt² in the position update (x ← x + v·dt + ½·g·dt², v the new"
+                               " one)")),
     mutation.term("euler.gravity", "the g·dt of the velocity update", "v ← v + g·dt"),
 )
 

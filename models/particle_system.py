@@ -131,6 +131,10 @@ class ParticleSystem(ModelSpec):
              mutation.choice("system.mean", "the cloud's mean", "the mean position (1/n)·Σ xᵢ and velocity (1/n)·Σ vᵢ",
                              ("sum", "with the particles' positions and velocities summed instead of averaged"),
                              ("n_minus_1", "with the sums divided by n − 1 instead of n")),
+             mutation.choice("system.positions", "the particles' positions", "each particle i has its own"
+                             " position xᵢ, starting at x₀", ("shared", "with one position list shared by every"
+                             " particle (x₀ appended by reference: [x0] * n), so each step moves it by every"
+                             " particle's velocity: give each particle its own copy of x₀")),
              mutation.choice("system.velocities", "the particles' velocities", "particle i starts with its own"
                              " initial_velocities[i]", ("first", ("with every particle given the first particle's"
                                                                  " initial velocity"))))

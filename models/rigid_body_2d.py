@@ -444,7 +444,11 @@ SITES = (
                     ("quadratic", "with quadratic drags −k_d·|v|·v and −k_d·|ω|·ω in place of the linear ones")),
     mutation.choice("hover.rotate", "the thrusters' forces", "F = Σ R(Ω)·f, R(Ω) = [[cos Ω, −sin Ω], [sin Ω, cos Ω]]",
                     ("local", "with the thrusters' forces left in the body frame (not turned by R(Ω))"),
-                    ("inverse", "with the thrusters' forces turned the other way, by R(−Ω)")),
+                    ("inverse", "with the thrusters' forces turned the other way, by R(−Ω)"),
+                    ("degrees", "with the angle Ω converted as if it were in degrees (cos(Ω·π/180)): Ω is in"
+                                " radians")),
+    mutation.coupled("hover.rotation", "the rotation R(Ω)·f", "(f_x, f_y) ← (cos Ω·f_x − sin Ω·f_y,"
+                     " sin Ω·f_x + cos Ω·f_y), both from the f before the turn", first="f_x", rest="f_y"),
     mutation.order("hover.torque", "the cross product r × f", "τ = Σ (r × f)_z = Σ (r_x·f_y − r_y·f_x)"),
     mutation.choice("hover.torque_sign", "the thrusters' torques", "τ = Σ (r × f)_z, each with its sign (a thruster"
                     " on the left turns the craft the other way)", ("magnitude", ("with each torque taken as |r × f|"
@@ -467,7 +471,8 @@ SITES = (
                     ("trapezoid", "with x and Ω moved by the mean of the velocities before and after the step"),
                     ("trapezoid_x", "with x moved by the mean of the velocities before and after the step"),
                     ("trapezoid_angle", ("with Ω moved by the mean of the angular velocities before and after the"
-                                        " step"))),
+                                        " step")),
+                    ("taylor", "with an extra ½·(F/m)·dt² in the position update (x ← x + v·dt + ½·a·dt²)")),
     mutation.choice("hover.inertia", "the moment of inertia", "ω ← ω + (dt/I)·τ",
                     ("mass", "with the mass m in place of the moment of inertia I")),
     *RUN_SITES,

@@ -350,6 +350,8 @@ SITES = (
                                              " from the components already updated"))),
     mutation.order("orient.product", "the orientation product", "q ← q ⊗ Δq (R ← R·exp([ω·dt]×)): ω is in the"
                    " body frame, so Δq multiplies on the right"),
+    mutation.coupled("orient.matrix", "the product R·exp([ω·dt]×)", "R ← R·E: each entry Σₖ R_ik·E_kj from the R"
+                     " before the step", first="R_i1", rest="R_i2 and R_i3"),
     mutation.choice("orient.velocity", "the ω that turns the orientation", "turn the orientation by the new ω,"
                     " after its update", ("old", "with the orientation turned by the ω from before the step")),
     mutation.term("orient.angle", "the rotation angle |ω|·dt of each step",

@@ -14,9 +14,12 @@ a kind of site, so an operator applies wherever its kind of site is:
 kind       alternatives (the reference reads them with)
 =========  ==============================================================================================
 term       the term's sign reversed, the term left out, doubled, halved (:func:`coef`: −1, 0, 2, ½)
-factor     a constant factor (½, ¼, 1/12) missing or doubled (:func:`coef`: 1/f, 2)
+factor     a constant factor (½, ¼, 1/12) missing or doubled, or written p/q in integer arithmetic (C++'s
+           1/2 = 0) (:func:`coef`: 1/f, 2, ⌊p/q⌋/f)
 order      the operands of a non-commutative product swapped (:func:`variant`: ``"swapped"``)
 index      a step, time or count one early or one late (:func:`shift`: −1, +1)
+coupled    the components of a rotation, a cross product or a matrix product computed in place, each reading
+           the ones already overwritten (:func:`variant`: ``"in_place"``; :func:`rotate2`, :func:`cross3`)
 choice     the site's own alternatives: an update made with the old value, in place, a formula for
            another shape, the unstable form, another frame, a bound included (:func:`variant`)
 =========  ==============================================================================================
@@ -37,6 +40,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+from fractions import Fraction
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
 from dataclasses import dataclass
@@ -77,10 +81,16 @@ def term(name: str, what: str, formula: str, ops: tuple[str, ...] = tuple(TERM_A
 
 
 def factor(name: str, what: str, formula: str, value: float) -> Site:
-    """A constant factor ``value`` (½, 1/12) of a term: missing (the term × 1/value) or doubled (× 2)."""
+    """A constant factor ``value`` (½, 1/12) of a term: missing (the term × 1/value) or doubled (× 2), and a
+    fraction p/q written in integer arithmetic (C++'s 1/2 is 0, 5/2 is 2: the term × ⌊p/q⌋/(p/q))."""
     alts = [Alternative("missing", f"without {what}", 1.0 / value)]
     if not math.isclose(1.0 / value, 2.0):
         alts.append(Alternative("doubled", f"with {what} doubled", 2.0))
+    ratio = Fraction(value).limit_denominator(1000)
+    if ratio.denominator > 1 and math.isclose(float(ratio), value):
+        p, q = ratio.numerator, ratio.denominator
+        alts.append(Alternative("integer", f"with {what} written {p}/{q} in integer arithmetic (in C++ {p}/{q} is"
+                                f" {p // q}: write {p}.0/{q})", (p // q) / float(ratio)))
     return Site(name, "factor", what, formula, tuple(alts))
 
 
@@ -94,6 +104,15 @@ def index(name: str, what: str, formula: str, early: str = "one step early", lat
     """A step index, a time or a count off by one either way."""
     return Site(name, "index", what, formula,
                 (Alternative("early", f"with {what} {early}", -1), Alternative("late", f"with {what} {late}", 1)))
+
+
+def coupled(name: str, what: str, formula: str, first: str = "x", rest: str = "y") -> Site:
+    """Components of one vector operation (a rotation, a cross product, a matrix product) computed one after
+    another into the variables they are computed from, so ``rest`` reads ``first``'s new value
+    (:func:`rotate2`, :func:`cross3` compute either way)."""
+    return Site(name, "coupled", what, formula, (Alternative(
+        "in_place", f"with {what} computed in place ({first} overwritten before {rest} is computed from it: keep"
+                    " the old components until every new one is computed)", "in_place"),))
 
 
 def choice(name: str, what: str, formula: str, *alternatives: tuple[str, str]) -> Site:
@@ -131,6 +150,34 @@ def variant(site: str) -> str | None:
     """The alternative of an order or choice site, or None for the slides' way."""
     alt = _at(site)
     return None if alt is None else str(alt.value)
+
+
+def rotate2(site: str) -> Callable[[float, float, float, float], tuple[float, float]]:
+    """(c, s, x, y) → R·(x, y) with R = [[c, −s], [s, c]]: the slides' rotation, or (a :func:`coupled` site's
+    mistake) y computed from the x already rotated.  Asked once; call the function in the loop."""
+    if variant(site) == "in_place":
+        def rotate(c: float, s: float, x: float, y: float) -> tuple[float, float]:
+            x = c * x - s * y
+            return x, s * x + c * y
+        return rotate
+    return lambda c, s, x, y: (c * x - s * y, s * x + c * y)
+
+
+def cross3(site: str) -> Callable[[Any, Any], Any]:
+    """(a, b) → a × b over rows (numpy arrays, … × 3): the slides' cross product, or (a :func:`coupled` site's
+    mistake) computed into a, component by component, each reading the components of a already overwritten."""
+    import numpy as np
+
+    if variant(site) != "in_place":
+        return lambda a, b: np.cross(a, b)
+
+    def cross(a: Any, b: Any) -> Any:
+        a, b = np.array(a, dtype=float), np.asarray(b, dtype=float)
+        a[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+        a[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+        a[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+        return a
+    return cross
 
 
 @contextlib.contextmanager
@@ -187,7 +234,11 @@ class Operator:
     answer: Callable[[dict[str, Any], dict[str, Any], dict[str, Any] | None], tuple[dict, dict | None] | None] | None = None
     #: (another operator's key, series keys): the right answer with those series taken from that operator's
     splice: tuple[str, tuple[str, ...]] | None = None
-    family: str = "code"  # "code", "constant", "precision", "unit", "order", "derived", "convention", "lag"
+    #: the request answered in its place (a loop one step short: steps − 1), or None where it does not apply
+    request: Callable[[Any], Any] | None = None
+    #: "code", "constant", "precision", "unit", "order", "derived", "convention", "lag", and the programming
+    #: slips of :mod:`pbm.slips`: "alias", "stale", "copy", "loop", "angle", "table"
+    family: str = "code"
 
 
 def _minus(text: str) -> str:
@@ -407,9 +458,13 @@ def lag_operators(spec: Any) -> list[Operator]:
     return out
 
 
-def operators(spec: Any, published: dict[str, list[Any]] | None = None) -> list[Operator]:
-    """Every operator of a model: its code's sites, its constants, its outputs' units."""
+def operators(spec: Any, published: dict[str, list[Any]] | None = None,
+              tables: dict[str, tuple[str, ...]] | None = None) -> list[Operator]:
+    """Every operator of a model: its code's sites, its constants, its outputs' units, the programming slips
+    (:mod:`pbm.slips`; ``tables``: the per-index tables its requests carry, param → fields)."""
+    from . import slips
+
     return [*code_operators(spec), *constant_operators(spec, published or {}), *unit_operators(spec),
-            *order_operators(spec), *lag_operators(spec), *spec.more_operators]
+            *order_operators(spec), *lag_operators(spec), *slips.operators(spec, tables or {}), *spec.more_operators]
 
 

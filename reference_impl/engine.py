@@ -217,7 +217,8 @@ class ReferenceEngine(Implementation):
         top, prev_vy = system.x[0, 1], system.v[0, 1]
         ts, xs, vs = [0.0], [system.x[0].copy()], [system.v[0].copy()]
         late = mutation.shift("bounce.impact_time")  # the impact of step k is at k·dt
-        at_turn = mutation.variant("bounce.apex") == "turn"  # the apex: the highest y since the impact
+        apex_rule = mutation.variant("bounce.apex")  # the apex: the highest y since the impact
+        at_turn, kept = apex_rule == "turn", apex_rule == "not_reset"
         if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
             ts.append(dt), xs.append(system.x[0].copy()), vs.append(system.v[0].copy())
         timer = StepTimer()
@@ -231,7 +232,7 @@ class ReferenceEngine(Implementation):
                     impacts.append((k + late) * dt)
                 if prev_vy > 0 >= vy and impacts:  # rising → falling after an impact: an apex
                     apexes.append(y if at_turn else top)
-                top = y if system.bounces[0] != before else max(top, y)
+                top = y if system.bounces[0] != before and not kept else max(top, y)
                 prev_vy = vy
                 if k in recorded:
                     ts.append(recorded[k] * dt)

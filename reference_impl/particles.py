@@ -30,12 +30,15 @@ class ParticleSystem:
         self.restitution = restitution
         self.bounces = np.zeros(len(self.x), dtype=int)
         # mistake operators (pbm.mutation): the slides' step unless grading asks for a mutant
-        self._explicit = mutation.variant("euler.update") == "explicit"
+        update = mutation.variant("euler.update")  # None, "explicit", "taylor"
+        self._explicit = update == "explicit"
+        self._taylor = update == "taylor"
+        self._shared = len(self.x) > 1 and mutation.variant("system.positions") == "shared"
         self._gravity = mutation.coef("euler.gravity")
         self._reflect = mutation.variant("bounce.reflect") if restitution is not None else None
         self._rebound = mutation.variant("bounce.rebound") if restitution is not None else None
         self._bounce_first = restitution is not None and mutation.variant("bounce.order") == "before_move"
-        self._mutated = self._explicit or self._gravity != 1.0
+        self._mutated = self._explicit or self._taylor or self._shared or self._gravity != 1.0
 
     def step(self, dt: float) -> None:
         """One semi-implicit Euler step of dt seconds, then the slides' bounce."""
@@ -56,7 +59,11 @@ class ParticleSystem:
         if self._explicit:
             self.x += self.v * dt
         self.v += self.g * (self._gravity * dt)
-        if not self._explicit:
+        if self._shared:  # (one list for every particle: each particle's move lands on all of them)
+            self.x += self.v.sum(axis=0) * dt
+        elif self._taylor:  # (x ← x + v·dt + ½·g·dt², with the new v)
+            self.x += self.v * dt + 0.5 * self.g * (self._gravity * dt * dt)
+        elif not self._explicit:
             self.x += self.v * dt
 
     def step_many(self, dt: float, n: int) -> None:

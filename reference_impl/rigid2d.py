@@ -115,10 +115,11 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
     kd_v = craft.drag * mutation.coef("hover.drag_v") * c_both
     kd_w = craft.drag * mutation.coef("hover.drag_w") * c_both
     applied = craft.applied_torque * mutation.coef("hover.applied")
-    frame = mutation.variant("hover.rotate")  # None, "local", "inverse"
+    frame = mutation.variant("hover.rotate")  # None, "local", "inverse", "degrees"
+    rotate = mutation.rotate2("hover.rotation")  # R(Ω)·f, its components together (or in place)
     swapped = mutation.variant("hover.torque") == "swapped"
     world_torque = mutation.variant("hover.torque_frame") == "world"
-    update = mutation.variant("hover.update")  # None, "explicit", "explicit_x", "explicit_angle"
+    update = mutation.variant("hover.update")  # None, "explicit", "explicit_x", "explicit_angle", "taylor", …
     law = mutation.variant("hover.drag_law")  # None, "quadratic_v", "quadratic": −k_d·|v|·v for −k_d·v
     if mutation.variant("hover.inertia") == "mass":
         inertia = m
@@ -141,14 +142,15 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
         if frame == "local":
             c, s = 1.0, 0.0
         else:
-            c, s = float(np.cos(angle)), float(np.sin(angle))
+            turn = angle * (math.pi / 180.0) if frame == "degrees" else angle
+            c, s = float(np.cos(turn)), float(np.sin(turn))
             if frame == "inverse":
                 s = -s
         fx = fy = 0.0
         torque = applied
         for name, r, f, tq in table:
             if name in on:
-                wx, wy = c * f[0] - s * f[1], s * f[0] + c * f[1]  # R(Ω)·f
+                wx, wy = rotate(c, s, f[0], f[1])  # R(Ω)·f
                 fx += wx
                 fy += wy
                 torque += (r[0] * wy - r[1] * wx) if world_torque else tq
@@ -165,6 +167,8 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
         vy = vy + (dt / m) * fy
         if mean_x:
             x, y = x + dt * 0.5 * (ovx + vx), y + dt * 0.5 * (ovy + vy)
+        elif update == "taylor":  # (x ← x + v·dt + ½·(F/m)·dt², with the new v)
+            x, y = x + dt * vx + 0.5 * dt * (dt / m) * fx, y + dt * vy + 0.5 * dt * (dt / m) * fy
         else:
             x = x + dt * (ovx if old_x else vx)
             y = y + dt * (ovy if old_x else vy)

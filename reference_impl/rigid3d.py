@@ -73,6 +73,7 @@ class RigidBody3D:
         self._world = mutation.variant("orient.product") == "swapped"
         self._old_w = mutation.variant("orient.velocity") == "old"
         self._angle = mutation.coef("orient.angle")
+        self._R_in_place = mutation.variant("orient.matrix") == "in_place"
 
     @property
     def w(self) -> NDArray[np.float64]:
@@ -117,8 +118,15 @@ class RigidBody3D:
         r = self._R
         if self._world:  # E·R: the body's ω applied in the world frame
             r, E = E, r
-        self._R = [r[3 * i] * E[j] + r[3 * i + 1] * E[3 + j] + r[3 * i + 2] * E[6 + j]
-                   for i in range(3) for j in range(3)]
+        if self._R_in_place:  # (the product written into R entry by entry, each row reading its new entries)
+            r = list(r)
+            for i in range(3):
+                for j in range(3):
+                    r[3 * i + j] = r[3 * i] * E[j] + r[3 * i + 1] * E[3 + j] + r[3 * i + 2] * E[6 + j]
+            self._R = r
+        else:
+            self._R = [r[3 * i] * E[j] + r[3 * i + 1] * E[3 + j] + r[3 * i + 2] * E[6 + j]
+                       for i in range(3) for j in range(3)]
         self._steps += 1
         if self._steps % 1000 == 0 and all(map(math.isfinite, self._R)):
             u, _, vt = np.linalg.svd(self.R)
