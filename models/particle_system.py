@@ -79,6 +79,13 @@ def explosion_truth(req: Request) -> Truth:
             method=0.5 * g * T * req.dt * (1 + 1e-9))})
 
 
+def _lift_twice(params: dict) -> dict | None:
+    """The request with the lift added to every initial v_y a second time (a constant term counted twice)."""
+    if not params.get("lift"):
+        return None
+    return {**params, "initial_velocities": [[v[0], v[1] + params["lift"], v[2]] for v in params["initial_velocities"]]}
+
+
 #: why the cloud's mean is shown and not checked
 MEAN_SHOWN = "the cloud's mean position, shown for reading: every particle's own position is the check"
 
@@ -139,6 +146,11 @@ class ParticleSystem(ModelSpec):
                              " initial_velocities[i]", ("first", ("with every particle given the first particle's"
                                                                  " initial velocity"))))
     constants = {**GRAVITY, "x0": START["x0"]}
+    more_operators = (mutation.Operator(
+        "lift:twice", "particle_system", "your answers match the lecture's computation with the lift added again:"
+        " initial_velocities already hold v_y = speed·cos φ + lift (the slides' +2.0): use them as they are",
+        "your answers match the lecture's computation with the lift added again: initial_velocities already hold"
+        " v_y = speed·cos φ + lift (the slides' +2.0): use them as they are", params=_lift_twice, family="derived"),)
     constants_written = (*GRAVITY_WRITTEN, START_WRITTEN[0])
     example = DocExample("particle_explosion", 1e-3, 2e-3, {"n": 2})
     doc = """\

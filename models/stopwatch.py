@@ -135,6 +135,9 @@ class Stopwatch(ModelSpec):
                         ("restart", "with start() restarting a running watch")),
         mutation.choice("watch.elapsed", "the elapsed time after stop()", "once stopped, the elapsed time runs from"
                         " the start to the stop", ("now", "with the elapsed time measured to now even after stop()")),
+        mutation.choice("watch.paused_elapsed", "the elapsed time while paused", "while paused, getElapsedTime runs"
+                        " from the start to the pause time", ("now", ("with the clock read now instead of at the pause"
+                                                                     " (the paused time counted until resume())"))),
         mutation.choice("watch.paused_dt", "the frame dt while paused", "checkAndComputeDT is 0 while paused and"
                         " leaves its last check alone", ("counted", ("with checkAndComputeDT measuring the time since"
                                                                     " the last check while paused")),

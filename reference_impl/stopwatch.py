@@ -39,6 +39,7 @@ class StopWatch:
         self._stop_paused = mutation.variant("watch.stop")  # None, "no_resume"
         self._restart = mutation.variant("watch.start") == "restart"
         self._to_now = mutation.variant("watch.elapsed") == "now"
+        self._paused_now = mutation.variant("watch.paused_elapsed") == "now"
         self._paused_dt = mutation.variant("watch.paused_dt")  # None, "counted", "repeat"
         self._last_dt = 0.0
 
@@ -85,7 +86,7 @@ class StopWatch:
         if not self._started:
             end = self._clock() if self._to_now else self._end
         else:
-            end = self._pause_at if self._paused else self._clock()
+            end = self._pause_at if self._paused and not self._paused_now else self._clock()
         return (end - self._start) * 1e6
 
     def check_and_compute_dt(self) -> float:
