@@ -76,7 +76,9 @@ FLAWS = {
                              "dilation.form:not_squared"),
     # every bounce has impacts
     "no_reflection": (lambda c: c.model == "bouncing_ball", "bounce.reflect:kept"),
-    "restitution_twice": (lambda c: c.model == "bouncing_ball", "bounce.rebound:twice"),
+    # e² = e only for e = 0 (a ball that stops at its first impact) and e = 1
+    "restitution_twice": (lambda c: c.model == "bouncing_ball" and c.request.params["restitution"] not in (0, 1),
+                          "bounce.rebound:twice"),
     "schedule_end_ignored": (lambda c: c.model == "rigid_body_2d" and segment_ends_early(c), "hover.schedule:no_end"),
     # without ω there is no drag on it to miss
     "no_angular_drag": (lambda c: c.model == "rigid_body_2d" and turning(c), "hover.drag_w:dropped"),

@@ -62,12 +62,13 @@ def _explicit_bounce(req):
     y, vy, g, e = p["x0"][1], p["v0"][1], p["g"][1], p["restitution"]
     apexes, impacts, top, prev = [], [], y, vy
     for k in range(1, req.steps + 1):
+        lying = y <= 0 and vy == 0  # on the ground at rest (e = 0): its flips are not impacts
         y, vy = y + vy * dt, vy + g * dt
         hit = False
         if y < 0:
             y = -e * y
             if vy < 0:
-                vy, hit = -e * vy, True
+                vy, hit = -e * vy, not lying
         if hit:
             impacts.append(k * dt)
         if prev > 0 >= vy and impacts:
@@ -95,7 +96,7 @@ def test_explicit_euler_loses_fidelity_and_only_the_bounce_accuracy_it_earns():
             rec = evaluate("bounce", case.request, Result("x", "x", values), case.truth)
             credits = [credit(c["value"], c["bound"], multiple) for c in rec["checks"]]
             # and the lecture scheme's own check, graded beside the truth's: its impact steps
-            credits += [credit(rec["metrics"][m], tol.bound, multiple) for m, tol in case.truth.lecture_tolerances.items()]
+            credits += [credit(float(rec["metrics"][m]), tol.bound, multiple) for m, tol in case.truth.lecture_tolerances.items()]
             expected[name] = (case.spec.points * (1 - np.mean(credits)), case.spec.fidelity_points)
     assert_losses(report, expected)
     cases = by_case(report)
@@ -285,7 +286,7 @@ FRESH = {
     "box_cyclic": {"inertia": ("order:box:inertia_diagonal:120",)},
     "torque_about_centroid": {"newton": ("newton.torque_origin:centroid",)},
     # the bounce before the move records each impact a step late: the rubric cannot tell the two apart
-    "collide_then_step": {"bouncing_ball": ("bounce.impact_time:late", "bounce.order:before_move")},
+    "collide_then_step": {"bouncing_ball": ("bounce.order:before_move",)},
     "mass_inertia_exchanged": {"rigid_body_2d": ("exchanged:mass:inertia",)},
     "rotate_sum_once": {},  # not flawed: R(Ω) is linear, turning the sum is turning each
     "angle_trapezoid": {"rigid_body_2d": ("hover.update:trapezoid_angle",)},
