@@ -130,10 +130,10 @@ class Newton(ModelSpec):
         mutation.choice("newton.linear", "the linear momentum", "G = m·v", ("dropped", "without the mass (G = v)")),
         mutation.order("newton.torque", "the cross product r × f", "τ = Σ rᵢ × fᵢ (r is where the force acts)"),
         mutation.order("newton.momentum", "the cross product r × m·v", "H = Σ rᵢ × mᵢ·vᵢ"),
-        mutation.coupled("newton.torque_product", "the cross product r × f", "r × f = (r_y·f_z − r_z·f_y,"
-                         " r_z·f_x − r_x·f_z, r_x·f_y − r_y·f_x), each from the r given", first="r_x", rest="r_y"),
-        mutation.coupled("newton.momentum_product", "the cross product r × m·v", "r × p = (r_y·p_z − r_z·p_y,"
-                         " r_z·p_x − r_x·p_z, r_x·p_y − r_y·p_x), each from the r given", first="r_x", rest="r_y"),
+        # one cross product, as a program has one function for it: τ's and H's
+        mutation.coupled("newton.cross", "the cross products r × f and r × m·v", "a × b = (a_y·b_z − a_z·b_y,"
+                         " a_z·b_x − a_x·b_z, a_x·b_y − a_y·b_x), every component from the a given", first="a_x",
+                         rest="a_y and a_z"),
         mutation.choice("newton.torque_origin", "the moment arms of τ", "τ = Σ rᵢ × fᵢ with rᵢ the application points"
                         " as given (from the centre of mass)", ("centroid", ("with each rᵢ measured from the centre of"
                                                                             " the application points"))),

@@ -111,7 +111,8 @@ def coupled(name: str, what: str, formula: str, first: str = "x", rest: str = "y
     another into the variables they are computed from, so ``rest`` reads ``first``'s new value
     (:func:`rotate2`, :func:`cross3` compute either way)."""
     return Site(name, "coupled", what, formula, (Alternative(
-        "in_place", f"with {what} computed in place ({first} overwritten before {rest} is computed from it: keep"
+        "in_place", f"with {what} computed in place ({first} overwritten before {rest}"
+                    f" {'are' if ' and ' in rest else 'is'} computed from it: keep"
                     " the old components until every new one is computed)", "in_place"),))
 
 

@@ -212,7 +212,8 @@ def table_operators(spec: Any, tables: dict[str, tuple[str, ...]]) -> list[Opera
     out = []
     for param, fields in tables.items():
         for field in (fields or (None,)):
-            what = f"the {_words(param)}' {_words(field)}" if field else f"the {_words(param)}"
+            plural = _words(field) + ("" if field.endswith("s") else "s") if field else ""
+            what = f"the {_words(param)}' {plural}" if field else f"the {_words(param)}"
             others = f"their other fields" if field else "the lists of the same length it goes with"
             for how, words in (("reversed", "in reverse order"), ("shifted", "each one taken from the next entry")):
                 text = (f"your answers match the lecture's computation with {what} {words}, out of step with"

@@ -43,7 +43,7 @@ def torque(r_m: ArrayLike, f_n: ArrayLike) -> NDArray[np.float64]:
     f = np.asarray(f_n, dtype=float).reshape(-1, 3)
     if mutation.variant("newton.torque_origin") == "centroid":  # (mistake operators: pbm.mutation)
         r = r - r.mean(axis=0)
-    cross = mutation.cross3("newton.torque_product")
+    cross = mutation.cross3("newton.cross")
     terms = cross(f, r) if mutation.variant("newton.torque") == "swapped" else cross(r, f)
     how = mutation.variant("newton.torque_sum")
     if how == "of_sums":
@@ -60,7 +60,7 @@ def angular_momentum(r_m: ArrayLike, masses_kg: ArrayLike, v_m_s: ArrayLike) -> 
         r = r - (m[:, None] * r).sum(axis=0) / m.sum()
     if mutation.variant("newton.momentum_mass") == "dropped":
         m = np.ones_like(m)
-    cross = mutation.cross3("newton.momentum_product")
+    cross = mutation.cross3("newton.cross")
     terms = cross(m[:, None] * v, r) if mutation.variant("newton.momentum") == "swapped" else cross(r, m[:, None] * v)
     return terms[-1].copy() if mutation.variant("newton.momentum_sum") == "last" else terms.sum(axis=0)
 

@@ -299,6 +299,12 @@ FRESH = {
     "elapsed_summed_from_dts": {"stopwatch": ()},
     "ring_izz_as_disc": {"inertia": ()},
     "gamma_minus_one": {"time_dilation": ()},
+    # the programming slips (pbm.slips) and coupled components computed in place (mutation.coupled)
+    "cross_in_place": {"newton": ("newton.cross:in_place",), "rigid_body_3d": ("euler.gyro_product:in_place",)},
+    "thrusters_r_reversed": {"rigid_body_2d": ("table:thrusters.position:reversed",)},
+    "angle0_as_degrees": {"rigid_body_2d": ("degrees:angle0",)},
+    "apex_never_reset": {"bouncing_ball": ("bounce.apex:not_reset",)},
+    "elapsed_to_now_while_paused": {"stopwatch": ("watch.paused_elapsed:now",)},
 }
 
 
