@@ -295,6 +295,9 @@ class BouncingBall(ModelSpec):
         mutation.choice("bounce.rebound", "the rebound", "if vy < 0 then vy ← −e·vy (e once per impact)",
                         ("twice", "with the restitution applied twice at an impact (vy ← e²·|vy|)"),
                         ("no_e", "with the rebound without e (vy ← −vy)")),
+        mutation.choice("bounce.rest", "an impact", "a flip of vy is an impact unless the ball was lying on the"
+                        " ground when the step began (y ≤ 0 and vy = 0)",
+                        ("counted", "with every flip counted as an impact, the ball lying on the ground too")),
         mutation.index("bounce.impact_time", "each impact time", "the impact found in step k is at t = k·dt (the"
                        " time after the step)"),
         mutation.choice("bounce.order", "the bounce's place in the step", "each step: move (v, then x), then the"

@@ -80,22 +80,36 @@ def _rel_error_max(i) -> float:
 
 # -- mistake operators: one shape's formula mixed up with another's (pbm.mutation) ------------------------
 
+def _integer(fractions: str) -> tuple[str, str]:
+    """The alternative of a formula whose fractions p/q < 1 (``fractions``), written first in integer
+    arithmetic, are 0 (C++'s 2/5·m·r²)."""
+    first = fractions.split(",")[0].split(" and ")[0]
+    num, den = first.split("/")
+    return ("integer", f"with {fractions} written as integer divisions (in C++ {first} is 0, and so is every term"
+                       f" it multiplies: write {num}.0/{den})")
+
+
 SITES = (
     mutation.choice("inertia.cylinder", "the cylinder's moments", "I_xx = I_yy = ¼·m·r² + 1/12·m·l², I_zz = ½·m·r²",
                     ("third", "with 1/3·m·l² (a rod about its end) in place of 1/12·m·l²"),
                     ("no_radius", "without the ¼·m·r² of I_xx = I_yy"),
                     ("half", "with ½·m·r² (I_zz, about the symmetry axis) about every axis"),
-                    ("r_l_swapped", "with r and l exchanged in I_xx = I_yy (¼·m·l² + 1/12·m·r²)")),
+                    ("r_l_swapped", "with r and l exchanged in I_xx = I_yy (¼·m·l² + 1/12·m·r²)"),
+                    _integer("1/4, 1/12 and 1/2")),
     mutation.choice("inertia.sphere", "the solid sphere's moment", "I = 2/5·m·r²",
-                    ("shell", "with the spherical shell's 2/3·m·r²")),
+                    ("shell", "with the spherical shell's 2/3·m·r²"), _integer("2/5")),
     mutation.choice("inertia.shell", "the spherical shell's moment", "I = 2/3·m·r²",
-                    ("solid", "with the solid sphere's 2/5·m·r²")),
+                    ("solid", "with the solid sphere's 2/5·m·r²"), _integer("2/3")),
     mutation.choice("inertia.box", "the box's moments", "I_xx = m(b² + c²)/12, I_yy = m(a² + c²)/12,"
                     " I_zz = m(a² + b²)/12 for edges a, b, c along x, y, z",
-                    ("third", "with m(b² + c²)/3 (about an edge) in place of /12")),
+                    ("third", "with m(b² + c²)/3 (about an edge) in place of /12"),
+                    ("first_edge", "with one of the two edges of each moment left out (I_xx = m·b²/12, I_yy = m·a²/12,"
+                                   " I_zz = m·a²/12)"),
+                    ("second_edge", "with one of the two edges of each moment left out (I_xx = m·c²/12, I_yy ="
+                                    " m·c²/12, I_zz = m·b²/12)")),
     mutation.choice("inertia.rod", "the rod's moment", "I = 1/12·m·l² about its centre",
                     ("end", "with 1/3·m·l², the moment about its end"),
-                    ("all_axes", "with 1/12·m·l² about its own axis too (a thin rod has 0 there)")),
+                    ("all_axes", "with 1/12·m·l² about its own axis too (a thin rod has 0 there)"), _integer("1/12")),
     mutation.choice("inertia.capsule", "the capsule's moments", "I_xx = m_c(r²/4 + l²/12) + m_s(2/5·r² + l²/4 +"
                     " 3l·r/8), I_zz = m_c·r²/2 + 2/5·m_s·r² (cylinder and caps, the caps moved by the parallel-axis"
                     " theorem)", ("no_caps", "without the caps (the cylinder's moments with the whole mass)"),
@@ -103,11 +117,11 @@ SITES = (
     mutation.choice("inertia.disc", "the disc's moments", "I_zz = ½·m·r², I_xx = I_yy = ¼·m·r²",
                     ("ring", "with the thin ring's moments (m·r², ½·m·r²)"),
                     ("in_plane_zero", ("with the moments about the axes in its plane 0 (they are I_zz/2: the"
-                                      " perpendicular-axis theorem)"))),
+                                      " perpendicular-axis theorem)")), _integer("1/2 and 1/4")),
     mutation.choice("inertia.ring", "the ring's moments", "I_zz = m·r², I_xx = I_yy = ½·m·r²",
                     ("disc", "with the disc's moments (½·m·r², ¼·m·r²)"),
                     ("in_plane_zero", ("with the moments about the axes in its plane 0 (they are I_zz/2: the"
-                                      " perpendicular-axis theorem)"))),
+                                      " perpendicular-axis theorem)")), _integer("1/2")),
     mutation.choice("inertia.rectangle", "the rectangle's moments", "I_xx = m·b²/12, I_yy = m·a²/12,"
                     " I_zz = m(a² + b²)/12 for sides a along x, b along y",
                     ("in_plane_zero", "with the moments about the axes in its plane 0 (I_xx = ∫y² dm, I_yy = ∫x² dm)")),

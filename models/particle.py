@@ -166,7 +166,14 @@ class Particle(ModelSpec):
         " is already the acceleration (v ← v + g·dt); the mass does not change the motion",
         "your answers match the lecture's computation with g divided by the mass: g is already the acceleration"
         " (v ← v + g·dt); the mass does not change the motion",
-        params=lambda p: None if p["mass"] == 1 else {**p, "g": [c / p["mass"] for c in p["g"]]}, family="derived"),)
+        params=lambda p: None if p["mass"] == 1 else {**p, "g": [c / p["mass"] for c in p["g"]]}, family="derived"),
+        mutation.Operator(
+            "gravity_times_mass", "particle", "your answers match the lecture's computation with g multiplied by the"
+            " mass (the weight m·g used as the acceleration): a = F/m = g; the mass does not change the motion",
+            "your answers match the lecture's computation with g multiplied by the mass (the weight m·g used as the"
+            " acceleration): a = F/m = g; the mass does not change the motion",
+            params=lambda p: None if p["mass"] == 1 else {**p, "g": [c * p["mass"] for c in p["g"]]},
+            family="derived"),)
     constants_written = GRAVITY_WRITTEN + START_WRITTEN
     informational = SAMPLE_TIMES
     example = DocExample("free_fall", 1e-3, 3e-3)

@@ -472,7 +472,9 @@ SITES = (
                     ("trapezoid_x", "with x moved by the mean of the velocities before and after the step"),
                     ("trapezoid_angle", ("with Ω moved by the mean of the angular velocities before and after the"
                                         " step")),
-                    ("taylor", "with an extra ½·(F/m)·dt² in the position update (x ← x + v·dt + ½·a·dt²)")),
+                    ("taylor", "with an extra ½·(F/m)·dt² in the position update (x ← x + v·dt + ½·a·dt²)"),
+                    ("stale_v", "with v never updated (x moved by v₀ all along)"),
+                    ("stale_omega", "with ω never updated (Ω turned by ω₀ all along)")),
     mutation.choice("hover.inertia", "the moment of inertia", "ω ← ω + (dt/I)·τ",
                     ("mass", "with the mass m in place of the moment of inertia I")),
     *RUN_SITES,

@@ -132,7 +132,12 @@ class Stopwatch(ModelSpec):
         mutation.choice("watch.stop", "stop() while paused", "stop() resumes first if paused, then records the end",
                         ("no_resume", "with stop() while paused not resuming first (the pause is counted)")),
         mutation.choice("watch.start", "start() while running", "start() is ignored while the watch runs",
-                        ("restart", "with start() restarting a running watch")),
+                        ("restart", "with start() restarting a running watch"),
+                        ("kept", "with start() after stop() keeping the old start (the elapsed time never reset)")),
+        mutation.choice("watch.last_check", "the last check", "checkAndComputeDT returns now − the last check,"
+                        " then sets the last check to now", ("never_updated", ("with the last check never set to now"
+                                                                               " (each dt runs from the start or the"
+                                                                               " last resume)"))),
         mutation.choice("watch.elapsed", "the elapsed time after stop()", "once stopped, the elapsed time runs from"
                         " the start to the stop", ("now", "with the elapsed time measured to now even after stop()")),
         mutation.choice("watch.paused_elapsed", "the elapsed time while paused", "while paused, getElapsedTime runs"

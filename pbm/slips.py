@@ -8,7 +8,8 @@ or time steps do, so they are generated from the spec alone and need no site:
 family      the mistake (what the mutant answers instead of the reference's answer)
 ==========  ==================================================================================================
 alias       a series appended by reference: every sample is the final state (all of them, or all after the
-            first, which was a copy), each series on its own and all at once
+            first, which was a copy), each series on its own and all at once; a per-item table (one row per
+            particle) whose rows are all the last item's, alone or with its mean computed from it
 stale       a quantity never updated from its initial value: its series and its final value stay at the start
 copy        one component of a vector computed from another's data (copy-paste: z from y), each vector on its
             own, each ordered pair of components
@@ -77,6 +78,34 @@ def alias_operators(spec: Any) -> list[Operator]:
             tag = "after_first" if keep_first else "every"
             out.append(Operator(f"aliased:{name}:{tag}", spec.name, text, text, answer=_alias(keys, keep_first),
                                 family="alias"))
+    return out
+
+
+def _rows_alias(key: str, means: tuple[str, ...]):
+    def answer(_params: dict, values: dict, trajectory: dict | None) -> tuple[dict, dict | None] | None:
+        rows = values.get(key)
+        if not isinstance(rows, list) or len(rows) < 2:
+            return None
+        new = ({**values, key: [rows[-1]] * len(rows), **{m: rows[-1] for m in means}}, trajectory)
+        return None if _same_answer(new, values, trajectory) else new
+    return answer
+
+
+def row_alias_operators(spec: Any) -> list[Operator]:
+    """Every row of a per-item table (one row per particle) the last item's: one object appended for every
+    item; alone, and with the table's mean (the value named as its key without the plural s) computed from it."""
+    out = []
+    for key, shape in spec.values.items():
+        if len(shape.dims) != 2 or not isinstance(shape.dims[0], str):
+            continue
+        mean = key[:-1] if key.endswith("s") and key[:-1] in spec.values else None
+        for means in ((), (mean,)) if mean and spec.values[mean].dims == shape.dims[1:] else ((),):
+            also = f", and your {means[0]} is that row too" if means else ""
+            text = (f"your {key}: every row is the last item's{also}, as if the list held one object appended"
+                    " again for every item (an alias): append a copy for each item (Python: list(x); C++: store the"
+                    " values, not a pointer or a reference)")
+            out.append(Operator(f"aliased:{key}:rows{'+mean' if means else ''}", spec.name, text, text,
+                                answer=_rows_alias(key, means), family="alias"))
     return out
 
 
@@ -225,5 +254,5 @@ def table_operators(spec: Any, tables: dict[str, tuple[str, ...]]) -> list[Opera
 
 def operators(spec: Any, tables: dict[str, tuple[str, ...]]) -> list[Operator]:
     """Every programming slip that fits the model (the module doc)."""
-    return [*alias_operators(spec), *stale_operators(spec), *copy_operators(spec), *loop_operators(spec),
+    return [*alias_operators(spec), *row_alias_operators(spec), *stale_operators(spec), *copy_operators(spec), *loop_operators(spec),
             *angle_operators(spec), *table_operators(spec, tables)]

@@ -219,13 +219,14 @@ class ReferenceEngine(Implementation):
         late = mutation.shift("bounce.impact_time")  # the impact of step k is at k·dt
         apex_rule = mutation.variant("bounce.apex")  # the apex: the highest y since the impact
         at_turn, kept = apex_rule == "turn", apex_rule == "not_reset"
+        rest_counted = mutation.variant("bounce.rest") == "counted"  # (a flip while lying counted as an impact)
         if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
             ts.append(dt), xs.append(system.x[0].copy()), vs.append(system.v[0].copy())
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
                 before = system.bounces[0]
-                lying = system.x[0, 1] <= 0 and system.v[0, 1] == 0
+                lying = system.x[0, 1] <= 0 and system.v[0, 1] == 0 and not rest_counted
                 system.step(dt)
                 y, vy = system.x[0, 1], system.v[0, 1]
                 if system.bounces[0] != before and not lying:  # an impact in this step

@@ -146,23 +146,30 @@ def _capsule_no_offset(m: float, r: float, length: float) -> NDArray[np.float64]
     return np.array([ixx, ixx, mc * r**2 / 2 + 2 / 5 * ms * r**2])
 
 
-#: shape → the formulas a program might use in its place (the mistake operators' ``inertia.<shape>`` sites)
+#: shape → the formulas a program might use in its place (the mistake operators' ``inertia.<shape>`` sites);
+#: "integer": each fraction written first in integer arithmetic, C++'s 2/5·m·r² = 0 (so every moment with a
+#: fraction p/q < 1 is 0: the ring's m·r² alone is left)
 OTHER_FORMULAS = {
     "cylinder": {"third": lambda m, d: np.array([m * d["radius"] ** 2 / 4 + m * d["length"] ** 2 / 3] * 2
                                                 + [m * d["radius"] ** 2 / 2]),
                  "no_radius": lambda m, d: np.array([m * d["length"] ** 2 / 12] * 2 + [m * d["radius"] ** 2 / 2]),
                  "half": lambda m, d: np.full(3, m * d["radius"] ** 2 / 2),
                  "r_l_swapped": lambda m, d: np.array([m * d["length"] ** 2 / 4 + m * d["radius"] ** 2 / 12] * 2
-                                                      + [m * d["radius"] ** 2 / 2])},
-    "sphere": {"shell": lambda m, d: spherical_shell(m, d["radius"])},
-    "shell": {"solid": lambda m, d: solid_sphere(m, d["radius"])},
-    "box": {"third": lambda m, d: box(m, *d["size"]) * 4},
+                                                      + [m * d["radius"] ** 2 / 2]),
+                 "integer": lambda m, d: np.zeros(3)},
+    "sphere": {"shell": lambda m, d: spherical_shell(m, d["radius"]), "integer": lambda m, d: np.zeros(3)},
+    "shell": {"solid": lambda m, d: solid_sphere(m, d["radius"]), "integer": lambda m, d: np.zeros(3)},
+    "box": {"third": lambda m, d: box(m, *d["size"]) * 4,
+            "first_edge": lambda m, d: m / 12 * np.array([d["size"][1] ** 2, d["size"][0] ** 2, d["size"][0] ** 2]),
+            "second_edge": lambda m, d: m / 12 * np.array([d["size"][2] ** 2, d["size"][2] ** 2, d["size"][1] ** 2])},
     "rod": {"end": lambda m, d: np.array([m * d["length"] ** 2 / 3] * 2 + [0.0]),
-            "all_axes": lambda m, d: np.full(3, m * d["length"] ** 2 / 12)},
+            "all_axes": lambda m, d: np.full(3, m * d["length"] ** 2 / 12), "integer": lambda m, d: np.zeros(3)},
     "capsule": {"no_caps": lambda m, d: solid_cylinder(m, d["radius"], d["length"]),
                 "no_offset": lambda m, d: _capsule_no_offset(m, d["radius"], d["length"])},
-    "disc": {"ring": lambda m, d: ring(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(disc(m, d["radius"]))},
-    "ring": {"disc": lambda m, d: disc(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(ring(m, d["radius"]))},
+    "disc": {"ring": lambda m, d: ring(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(disc(m, d["radius"])),
+             "integer": lambda m, d: np.zeros(3)},
+    "ring": {"disc": lambda m, d: disc(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(ring(m, d["radius"])),
+             "integer": lambda m, d: _in_plane_zero(ring(m, d["radius"]))},
     "rectangle": {"in_plane_zero": lambda m, d: _in_plane_zero(rectangle(m, *d["size"]))},
 }
 

@@ -163,8 +163,9 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
             fx, fy = fx - kd_v * speed * vx, fy - kd_v * speed * vy
             torque += -kd_w * (abs(omega) if law == "quadratic" else 1.0) * omega
         ovx, ovy, oomega = vx, vy, omega
-        vx = vx + (dt / m) * fx
-        vy = vy + (dt / m) * fy
+        if update != "stale_v":
+            vx = vx + (dt / m) * fx
+            vy = vy + (dt / m) * fy
         if mean_x:
             x, y = x + dt * 0.5 * (ovx + vx), y + dt * 0.5 * (ovy + vy)
         elif update == "taylor":  # (x ← x + v·dt + ½·(F/m)·dt², with the new v)
@@ -172,7 +173,7 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
         else:
             x = x + dt * (ovx if old_x else vx)
             y = y + dt * (ovy if old_x else vy)
-        omega = omega + (dt / inertia) * torque
+        omega = oomega if update == "stale_omega" else omega + (dt / inertia) * torque
         angle = angle + dt * (0.5 * (oomega + omega) if mean_angle else oomega if old_angle else omega)
         if k + 1 in recorded:
             rows.append((recorded[k + 1], x, y, vx, vy, angle, omega))

@@ -37,9 +37,11 @@ class StopWatch:
         # stop() while paused without resuming first, start() restarting a running watch
         self._pauses = mutation.variant("watch.pause")  # None, "ignored", "not_moved"
         self._stop_paused = mutation.variant("watch.stop")  # None, "no_resume"
-        self._restart = mutation.variant("watch.start") == "restart"
+        self._restart = mutation.variant("watch.start")  # None, "restart", "kept"
         self._to_now = mutation.variant("watch.elapsed") == "now"
         self._paused_now = mutation.variant("watch.paused_elapsed") == "now"
+        self._stale_check = mutation.variant("watch.last_check") == "never_updated"
+        self._ever_started = False
         self._paused_dt = mutation.variant("watch.paused_dt")  # None, "counted", "repeat"
         self._last_dt = 0.0
 
@@ -53,10 +55,13 @@ class StopWatch:
 
     # -- events -----------------------------------------------------------------------------
     def start(self) -> None:
-        if self._started and not self._restart:
+        if self._started and self._restart != "restart":
             return
-        self._start = self._last_check = self._clock()
-        self._started, self._paused = True, False
+        now = self._clock()
+        if not (self._restart == "kept" and self._ever_started):
+            self._start = now
+        self._last_check = now
+        self._started, self._paused, self._ever_started = True, False, True
 
     def pause(self) -> None:
         if self._started and not self._paused and self._pauses != "ignored":
@@ -95,7 +100,9 @@ class StopWatch:
         if not self._started or (self._paused and not self._paused_dt):
             return 0.0
         now = self._clock()
-        dt, self._last_check = now - self._last_check, now
+        dt = now - self._last_check
+        if not self._stale_check:
+            self._last_check = now
         self._last_dt = dt * 1e6
         return dt * 1e6
 
