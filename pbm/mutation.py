@@ -31,8 +31,10 @@ in place of the request's, kept in **single precision**, or two ``exchangeable``
 answer reported in **another unit** (µs as s or ms, rad as degrees, m as cm or mm), each quantity alone and
 all of a unit at once; a static 3-vector with its **components in another order or one left at 0**, for each
 formula on its own where a parameter chooses among them; and a series recorded **one step behind** the
-others, spliced from the ``run.sample`` site's mutant.  ``ModelSpec.more_operators`` adds what none of these
-express.  Each operator carries one plain sentence with the slides' formula, in the student's terms, and a
+others, spliced from the ``run.sample`` site's mutant; and the **programming slips** of :mod:`pbm.slips`
+(a series appended by reference, a quantity never updated, a component copied from another, the loop one
+step off, an angle read as degrees, a table out of order).  ``ModelSpec.more_operators`` adds what none of
+these express.  Each operator carries one plain sentence with the slides' formula, in the student's terms, and a
 second without the case's inputs for hidden cases.
 """
 
@@ -40,9 +42,9 @@ from __future__ import annotations
 
 import contextlib
 import math
-from fractions import Fraction
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
+from fractions import Fraction
 from dataclasses import dataclass
 from typing import Any
 
@@ -64,7 +66,7 @@ class Site:
     """A place in the reference computation where a realistic mistake happens (see the module doc)."""
 
     name: str
-    kind: str  # "term", "factor", "order", "index", "choice"
+    kind: str  # "term", "factor", "order", "index", "coupled", "choice"
     what: str  # in the student's words: "the drag on v"
     formula: str  # the slides' formula: "F −= k_d·v"
     alternatives: tuple[Alternative, ...] = ()
