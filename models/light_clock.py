@@ -98,7 +98,9 @@ class LightClock(ModelSpec):
         mutation.index("clock.ticks", "the number of round trips traced", "trace `ticks` round trips, then Δt_e ="
                        " their time / ticks", early="one short", late="one too many"),
         mutation.choice("clock.period", "the tick", "Δt_e = the time of one round trip (two legs)",
-                        ("per_leg", "with the period of one leg (mirror to mirror) instead of a round trip")),
+                        ("per_leg", "with the period of one leg (mirror to mirror) instead of a round trip"),
+                        ("total", "with the time of all the round trips, not divided by ticks (a total for a"
+                                  " per-tick interval)")),
         mutation.choice("clock.mirror", "the mirror's position", "at each reflection the mirror is at x = v·t, the"
                         " time of the reflection", ("start", ("with the mirror taken where it was when the leg"
                                                              " began"))),

@@ -476,7 +476,9 @@ SITES = (
                     ("stale_v", "with v never updated (x moved by v₀ all along)"),
                     ("stale_omega", "with ω never updated (Ω turned by ω₀ all along)")),
     mutation.choice("hover.inertia", "the moment of inertia", "ω ← ω + (dt/I)·τ",
-                    ("mass", "with the mass m in place of the moment of inertia I")),
+                    ("mass", "with the mass m in place of the moment of inertia I"),
+                    ("dropped", "without dividing by I (ω ← ω + τ·dt)")),
+    mutation.choice("hover.mass", "the mass", "v ← v + (dt/m)·F", ("dropped", "without dividing by m (v ← v + F·dt)")),
     *RUN_SITES,
 )
 

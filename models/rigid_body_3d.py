@@ -355,6 +355,9 @@ SITES = (
                    " body frame, so Δq multiplies on the right"),
     mutation.coupled("orient.matrix", "the product R·exp([ω·dt]×)", "R ← R·E: each entry Σₖ R_ik·E_kj from the R"
                      " before the step", first="R_i1", rest="R_i2 and R_i3"),
+    mutation.choice("orient.form", "the turn of each step", "q ← q ⊗ Δq with Δq = (cos(θ/2), sin(θ/2)·ω/|ω|): a"
+                    " unit quaternion", ("unnormalised", ("with the first-order step q ← q + ½·q ⊗ (0, ω)·dt never"
+                                                          " normalised (|q| grows each step: divide q by |q|)"))),
     mutation.choice("orient.velocity", "the ω that turns the orientation", "turn the orientation by the new ω,"
                     " after its update", ("old", "with the orientation turned by the ω from before the step")),
     mutation.term("orient.angle", "the rotation angle |ω|·dt of each step",

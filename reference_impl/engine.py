@@ -273,9 +273,11 @@ class ReferenceEngine(Implementation):
         body = RigidBody3D(p["inertia_diagonal"], p["omega0"])
         dt, recorded = request.dt, recorded_at(request)
         traj = {"t": [0.0], "omega_body": [body.w.copy()]}
-        rotations = [body.R]  # turned into quaternions at the end, all at once
+        # turned into quaternions at the end, all at once (a mistake operator's body reports its own quaternion)
+        orientation = (lambda: body.R) if body.q_reported is None else (lambda: np.array(body.q_reported))
+        rotations = [orientation()]
         if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
-            traj["t"].append(dt), traj["omega_body"].append(body.w.copy()), rotations.append(body.R)
+            traj["t"].append(dt), traj["omega_body"].append(body.w.copy()), rotations.append(orientation())
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
@@ -283,10 +285,13 @@ class ReferenceEngine(Implementation):
                 if k in recorded:
                     traj["t"].append(recorded[k] * dt)
                     traj["omega_body"].append(body.w.copy())
-                    rotations.append(body.R)
-        traj["quaternion"] = list(quaternions_from_matrices(np.array(rotations)))
-        values = {"final_angular_velocity": body.w.tolist(),
-                  "final_quaternion": quaternion_from_matrix(body.R).tolist()}
+                    rotations.append(orientation())
+        if body.q_reported is None:
+            traj["quaternion"] = list(quaternions_from_matrices(np.array(rotations)))
+            final = quaternion_from_matrix(body.R).tolist()
+        else:
+            traj["quaternion"], final = list(np.array(rotations)), list(body.q_reported)
+        values = {"final_angular_velocity": body.w.tolist(), "final_quaternion": final}
         return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
 
     # -- static models ----------------------------------------------------------------------

@@ -53,7 +53,8 @@ def simulate(mirror_distance_m: float, v_m_s: float, ticks: int = 10, c_m_s: flo
         t, x, y = t + leg_t, x + dx, target_y
         miss = max(miss, abs(x - v_m_s * (t - leg_t if mirror_at_start else t)))  # the mirror is at x = v t
         direction = -direction
-    per = ticks * (2 if mutation.variant("clock.period") == "per_leg" else 1)
+    period = mutation.variant("clock.period")
+    per = {"per_leg": 2 * ticks, "total": 1}.get(period, ticks)
     return LightClockTrace(ticks=ticks, tick_period_earth_s=t / per,
                            tick_period_ship_s=mutation.coef("clock.proper") * 2 * L / c_m_s,
                            path_length_per_tick_m=path / ticks, max_photon_speed_error=speed_err,

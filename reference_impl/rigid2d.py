@@ -121,8 +121,13 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
     world_torque = mutation.variant("hover.torque_frame") == "world"
     update = mutation.variant("hover.update")  # None, "explicit", "explicit_x", "explicit_angle", "taylor", …
     law = mutation.variant("hover.drag_law")  # None, "quadratic_v", "quadratic": −k_d·|v|·v for −k_d·v
-    if mutation.variant("hover.inertia") == "mass":
+    moment = mutation.variant("hover.inertia")  # None, "mass", "dropped"
+    if moment == "mass":
         inertia = m
+    elif moment == "dropped":
+        inertia = 1.0
+    if mutation.variant("hover.mass") == "dropped":
+        m = 1.0
     old_x, old_angle = update in ("explicit", "explicit_x"), update in ("explicit", "explicit_angle")
     mean_x, mean_angle = update in ("trapezoid", "trapezoid_x"), update in ("trapezoid", "trapezoid_angle")
     # each thruster: (name, r, f local, its torque (r × f)_z in the body frame)

@@ -75,6 +75,10 @@ class RigidBody3D:
         self._old_w = mutation.variant("orient.velocity") == "old"
         self._angle = mutation.coef("orient.angle")
         self._R_in_place = mutation.variant("orient.matrix") == "in_place"
+        #: (a mistake operator) the orientation kept as a quaternion stepped q ← q + ½·q ⊗ (0, ω)·dt and never
+        #: normalised: what the body reports then (w, x, y, z), None for the slides' turn
+        self.q_reported: list[float] | None = [1.0, 0.0, 0.0, 0.0] if (
+            mutation.variant("orient.form") == "unnormalised" and orientation is None) else None
 
     @property
     def w(self) -> NDArray[np.float64]:
@@ -125,6 +129,11 @@ class RigidBody3D:
         r = self._R
         if self._world:  # E·R: the body's ω applied in the world frame
             r, E = E, r
+        if self.q_reported is not None:
+            qw, qx, qy, qz = self.q_reported
+            h = 0.5 * dt
+            self.q_reported = [qw - h * (qx * u1 + qy * u2 + qz * u3), qx + h * (qw * u1 + qy * u3 - qz * u2),
+                               qy + h * (qw * u2 + qz * u1 - qx * u3), qz + h * (qw * u3 + qx * u2 - qy * u1)]
         if self._R_in_place:  # (the product written into R entry by entry, each row reading its new entries)
             r = list(r)
             for i in range(3):

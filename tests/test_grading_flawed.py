@@ -305,6 +305,7 @@ FRESH = {
     "angle0_as_degrees": {"rigid_body_2d": ("degrees:angle0",)},
     "apex_never_reset": {"bouncing_ball": ("bounce.apex:not_reset",)},
     "elapsed_to_now_while_paused": {"stopwatch": ("watch.paused_elapsed:now",)},
+    "quaternion_not_normalised": {"rigid_body_3d": ("orient.form:unnormalised",)},
 }
 
 
