@@ -194,9 +194,9 @@ def _numeric(x: Any) -> bool:
 def tables(model: str) -> dict[str, tuple[str, ...]]:
     """The per-index tables the model's catalog scenarios give (param → fields; :func:`pbm.slips.table_operators`):
     a list of two or more records, by its numeric fields where it has two or more (the thrusters' position and
-    force); a list of two or more rows, or of numbers, that has a partner of its length in every scenario that
-    gives it (the masses and the positions), a list of three numbers only where that partner is not a
-    3-vector's length everywhere (a vector is not a table)."""
+    force); a list of two or more rows, or of numbers, with a partner of its length (a list of rows beside a
+    list of numbers) in every scenario that gives it: the masses and the positions.  Three numbers are read as
+    a vector, never as a table."""
     out: dict[str, tuple[str, ...]] = {}
     dropped: set[str] = set()
     for sc in catalog.catalog().values():

@@ -44,8 +44,8 @@ import contextlib
 import math
 from collections.abc import Callable, Iterator
 from contextvars import ContextVar
-from fractions import Fraction
 from dataclasses import dataclass
+from fractions import Fraction
 from typing import Any
 
 # -- sites: declared in a spec, asked by the reference ------------------------------------------------
