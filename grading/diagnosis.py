@@ -24,9 +24,12 @@ def _answer(result: Result) -> dict[str, Any]:
     return {"values": result.values, "trajectory": result.trajectory}
 
 
-def matching(cases: list[PlannedCase], answers: dict[str, dict[str, Any]], causes: list[Cause]) -> list[Cause]:
-    """The classes whose mutant reproduces every answered case (``answers``: case name → the student's)."""
-    answered = [c for c in cases if c.spec.name in answers]
+def matching(cases: list[PlannedCase], answers: dict[str, dict[str, Any]], causes: list[Cause],
+             first: frozenset[str] = frozenset()) -> list[Cause]:
+    """The classes whose mutant reproduces every answered case (``answers``: case name → the student's).
+    The cases named in ``first`` (those that lost points, where nearly every class already fails) are
+    compared first, so a class that does not match costs one comparison or two, not one per case."""
+    answered = sorted((c for c in cases if c.spec.name in answers), key=lambda c: c.spec.name not in first)
     out = []
     for cause in causes:
         key = cause.mutants[0]
@@ -75,7 +78,7 @@ def name_causes(plan: Plan, graded: list[dict[str, Any]], outcomes: dict[str, An
         answers = {g["name"]: _answer(outcomes[g["name"]]) for g in mine
                    if g.get("status") == "ok" and isinstance(outcomes.get(g["name"]), Result)}
         causes = plan.causes.get(model, [])
-        found = matching(cases, answers, causes) if answers else []
+        found = matching(cases, answers, causes, frozenset(g["name"] for g in lost)) if answers else []
         for g in lost:
             case = by_name[g["name"]]
             if g.get("status") != "ok":

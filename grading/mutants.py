@@ -9,6 +9,7 @@ answers agree to round-off (:mod:`grading.compare`) on every case are one :class
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -186,6 +187,7 @@ def published(model: str) -> dict[str, list[Any]]:
 
 
 def _numeric(x: Any) -> bool:
+    """A number, or a non-empty list of numbers (nested)."""
     if isinstance(x, list):
         return bool(x) and all(_numeric(c) for c in x)
     return isinstance(x, (int, float)) and not isinstance(x, bool)
@@ -193,8 +195,8 @@ def _numeric(x: Any) -> bool:
 
 def tables(model: str) -> dict[str, tuple[str, ...]]:
     """The per-index tables the model's catalog scenarios give (param → fields; :func:`pbm.slips.table_operators`):
-    a list of two or more records, by its numeric fields where it has two or more (the thrusters' position and
-    force); a list of two or more rows, or of numbers, with a partner of its length (a list of rows beside a
+    a list of two or more records, by its vector fields where it has two or more (the thrusters' position and
+    force: a schedule's start and end are one record's bounds, not data per index); a list of two or more rows, or of numbers, with a partner of its length (a list of rows beside a
     list of numbers) in every scenario that gives it: the masses and the positions.  Three numbers are read as
     a vector, never as a table."""
     out: dict[str, tuple[str, ...]] = {}
@@ -206,7 +208,7 @@ def tables(model: str) -> dict[str, tuple[str, ...]]:
         lists = {k: v for k, v in params.items() if isinstance(v, list) and len(v) >= 2}
         for k, v in lists.items():
             if all(isinstance(r, dict) for r in v):
-                fields = tuple(f for f in v[0] if all(_numeric(r.get(f)) for r in v))
+                fields = tuple(f for f in v[0] if all(isinstance(r.get(f), list) and _numeric(r[f]) for r in v))
                 if len(fields) >= 2:
                     out[k] = fields
                 continue
@@ -222,10 +224,12 @@ def tables(model: str) -> dict[str, tuple[str, ...]]:
 
 
 def _mutant_answer(op: mutation.Operator, case: Any, scheme_impl: Implementation, scheme: str,
-                   seen: set[str]) -> dict[str, Any] | None:
+                   seen: set[str], ran: dict[str, Any]) -> dict[str, Any] | None:
     """What the scheme answers to the case's request with ``op`` applied, or None where ``op`` changes nothing
     here (its site is not on this scheme's path, its parameter is already that value) or the mutant gives no
-    valid answer (a student making the same mistake gets no points for that case, and no comparison)."""
+    valid answer (a student making the same mistake gets no points for that case, and no comparison).
+    ``ran`` holds the answers to the changed requests this scheme has answered for the case already (two
+    operators that make one request — I = 1 kg·m² written in, or I left out — run it once)."""
     request = case.request
     ref = case.references[scheme]
     if op.splice is not None:
@@ -240,26 +244,30 @@ def _mutant_answer(op: mutation.Operator, case: Any, scheme_impl: Implementation
             return None
         with mutation.applied(op.site, op.alternative):
             result = _run(scheme_impl, request)
-    elif op.params is not None:
-        params = op.params(request.params)
-        if params is None:
+    elif op.params is not None or op.request is not None:
+        other = replace(request, params=op.params(request.params)) if op.params is not None else op.request(request)
+        if other is None or other.params is None:
             return None
-        result = _run(scheme_impl, replace(request, params=params))
-    elif op.request is not None:
-        other = op.request(request)
-        if other is None:
-            return None
-        result = _run(scheme_impl, other)
-        if result is not None and result.trajectory and "t" in result.trajectory:
-            # the student's loop labels its samples with the request's own times (informational)
-            t = request.sample_times()
-            if len(result.trajectory["t"]) == len(t):
-                result.trajectory["t"] = t.tolist()
+        if registry.model(request.model).trajectory and len(other.sample_steps()) != len(request.sample_steps()):
+            return None  # another number of samples: no valid answer to this request (the contract's)
+        key = json.dumps([other.params, other.steps], sort_keys=True, default=str)
+        if key not in ran:
+            ran[key] = _checked(request, _run(scheme_impl, other))
+        return ran[key]
     else:
         changed = op.answer(request.params, ref["values"], ref["trajectory"])
         return None if changed is None else {"values": changed[0], "trajectory": changed[1]}
+    return _checked(request, result)
+
+
+def _checked(request: Request, result: Any) -> dict[str, Any] | None:
+    """``result`` as the plan keeps it, labelled with the request's own sample times (informational: a
+    student's loop one step short labels its samples so too), or None where it is no valid answer to
+    ``request`` (a student making the same mistake gets no points for that case, and no comparison)."""
     if result is None:
         return None
+    if result.trajectory and "t" in result.trajectory and len(result.trajectory["t"]) == len(request.sample_steps()):
+        result.trajectory["t"] = request.sample_times().tolist()
     try:
         check_result(registry.model(request.model), request, result)
     except ContractError:
@@ -289,8 +297,9 @@ def compute(cases: list[Any], engine: Callable[[str], Implementation]) -> dict[s
                 impl = engine(scheme.implementation)
                 with mutation.recording() as seen:
                     impl.run(case.request)
+                ran: dict[str, Any] = {}
                 for op in ops:
-                    answer = _mutant_answer(op, case, impl, scheme.name, seen)
+                    answer = _mutant_answer(op, case, impl, scheme.name, seen, ran)
                     if answer is not None and not compare.same(case, answer, case.references[scheme.name]):
                         case.mutants.add(f"{op.key}@{scheme.name}", answer, case.references[scheme.name])
         causes[model] = _classes(mine, {op.key: op for op in ops})

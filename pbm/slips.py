@@ -16,8 +16,8 @@ copy        one component of a vector computed from another's data (copy-paste: 
 loop        the loop taking steps − 1 or steps + 1 steps (the request answered with that many)
 angle       an angle (rad, rad/s) read as if it were in degrees and converted (× π/180)
 table       a per-index table in another order than the tables it goes with (reversed, or each entry paired
-            with the next one's): a list of rows, or one field of a list of records (the thrusters' r
-            against their f)
+            with the next one's): a list of rows, or one vector field of a list of records (the thrusters'
+            r against their f)
 ==========  ==================================================================================================
 
 Each operator has its sentence in the student's terms with the slides' rule, and one without the case's
@@ -237,7 +237,7 @@ def _reordered(param: str, field: str | None, how: str):
 
 def table_operators(spec: Any, tables: dict[str, tuple[str, ...]]) -> list[Operator]:
     """A per-index table taken in another order than the ones it goes with (``tables``: param → () for a list
-    of rows that pairs with another list of that length, or the numeric fields of a list of records)."""
+    of rows that pairs with another list of that length, or the vector fields of a list of records)."""
     out = []
     for param, fields in tables.items():
         for field in (fields or (None,)):
