@@ -30,12 +30,18 @@ def matching(cases: list[PlannedCase], answers: dict[str, dict[str, Any]], cause
     The cases named in ``first`` (those that lost points, where nearly every class already fails) are
     compared first, so a class that does not match costs one comparison or two, not one per case."""
     answered = sorted((c for c in cases if c.spec.name in answers), key=lambda c: c.spec.name not in first)
-    out = []
-    for cause in causes:
-        key = cause.mutants[0]
-        if answered and all(compare.same(c, answers[c.spec.name], c.answer_of(key)) for c in answered):
-            out.append(cause)
-    return out
+    as_scheme: dict[tuple[str, str], bool] = {}  # (case, scheme) → the student's answer is that scheme's
+
+    def reproduces(case: PlannedCase, key: str) -> bool:
+        if key in case.mutants:
+            return compare.same(case, answers[case.spec.name], case.answer_of(key))
+        # a mistake that does not show on this case answers the scheme's answer there: one comparison for all
+        scheme = key.rpartition("@")[2]
+        if (case.spec.name, scheme) not in as_scheme:
+            as_scheme[case.spec.name, scheme] = compare.same(case, answers[case.spec.name], case.answer_of(key))
+        return as_scheme[case.spec.name, scheme]
+
+    return [cause for cause in causes if answered and all(reproduces(c, cause.mutants[0]) for c in answered)]
 
 
 def _message(cause: list[Cause], hidden: bool) -> str:
