@@ -71,10 +71,10 @@ def alias_operators(spec: Any) -> list[Operator]:
     out = []
     for name, keys in groups:
         what = "samples" if name == "all" else f"{_words(name)} samples"
-        for keep_first, how in ((False, "every"), (True, "every but the first")):
-            text = (f"your {what}: {how} one is the final state, as if the list held one object appended again"
-                    f" at each step (an alias): append a copy of the state (Python: list(x) or x.copy(); C++:"
-                    f" store the values, not a pointer or a reference) (the lecture: {SAMPLE_RULE})")
+        for keep_first, how in ((False, ""), (True, " after the first")):
+            text = (f"every one of your {what}{how} is the final state, as if the list held one object"
+                    " appended again at each step (an alias): append a copy of the state (Python: list(x) or"
+                    f" x.copy(); C++: store the values, not a pointer or a reference) (the lecture: {SAMPLE_RULE})")
             tag = "after_first" if keep_first else "every"
             out.append(Operator(f"aliased:{name}:{tag}", spec.name, text, text, answer=_alias(keys, keep_first),
                                 family="alias"))
@@ -101,7 +101,7 @@ def row_alias_operators(spec: Any) -> list[Operator]:
         mean = key[:-1] if key.endswith("s") and key[:-1] in spec.values else None
         for means in ((), (mean,)) if mean and spec.values[mean].dims == shape.dims[1:] else ((),):
             also = f", and your {means[0]} is that row too" if means else ""
-            text = (f"your {key}: every row is the last item's{also}, as if the list held one object appended"
+            text = (f"every row of your {key} is the last item's{also}, as if the list held one object appended"
                     " again for every item (an alias): append a copy for each item (Python: list(x); C++: store the"
                     " values, not a pointer or a reference)")
             out.append(Operator(f"aliased:{key}:rows{'+mean' if means else ''}", spec.name, text, text,
