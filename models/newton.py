@@ -133,7 +133,7 @@ class Newton(ModelSpec):
         # one cross product, as a program has one function for it: τ's and H's
         mutation.coupled("newton.cross", "the cross products r × f and r × m·v", "a × b = (a_y·b_z − a_z·b_y,"
                          " a_z·b_x − a_x·b_z, a_x·b_y − a_y·b_x), every component from the a given", first="a_x",
-                         rest="a_y and a_z"),
+                         rest="a_y and a_z", components=("x", "y", "z")),
         mutation.choice("newton.torque_origin", "the moment arms of τ", "τ = Σ rᵢ × fᵢ with rᵢ the application points"
                         " as given (from the centre of mass)", ("centroid", ("with each rᵢ measured from the centre of"
                                                                             " the application points"))),

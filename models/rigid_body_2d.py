@@ -448,8 +448,11 @@ SITES = (
                     ("degrees", "with the angle Ω converted as if it were in degrees (cos(Ω·π/180)): Ω is in"
                                 " radians")),
     mutation.coupled("hover.rotation", "the rotation R(Ω)·f", "(f_x, f_y) ← (cos Ω·f_x − sin Ω·f_y,"
-                     " sin Ω·f_x + cos Ω·f_y), both from the f before the turn", first="f_x", rest="f_y"),
+                     " sin Ω·f_x + cos Ω·f_y), both from the f before the turn", first="f_x", rest="f_y",
+                     components=("x", "y")),
     mutation.order("hover.torque", "the cross product r × f", "τ = Σ (r × f)_z = Σ (r_x·f_y − r_y·f_x)"),
+    mutation.choice("hover.torque_term", "the cross product r × f", "(r × f)_z = r_x·f_y − r_y·f_x",
+                    ("sign", "with r_x·f_y + r_y·f_x (the sign of the second term reversed)")),
     mutation.choice("hover.torque_sign", "the thrusters' torques", "τ = Σ (r × f)_z, each with its sign (a thruster"
                     " on the left turns the craft the other way)", ("magnitude", ("with each torque taken as |r × f|"
                                                                                  " (its sign lost)"))),

@@ -340,7 +340,7 @@ SITES = (
     mutation.order("euler.gyro", "the cross product ω × I·ω", "I·α = τ − ω × I·ω (Euler's equations)"),
     mutation.coupled("euler.gyro_product", "the cross product ω × I·ω", "ω × I·ω = (ω₂·I₃ω₃ − ω₃·I₂ω₂,"
                      " ω₃·I₁ω₁ − ω₁·I₃ω₃, ω₁·I₂ω₂ − ω₂·I₁ω₁), every component from the ω given", first="ω₁",
-                     rest="ω₂ and ω₃"),
+                     rest="ω₂ and ω₃", components=("first", "second", "third")),
     mutation.term("euler.gyro_term", "the gyroscopic term ω × I·ω", "I·α = τ − ω × I·ω",
                   ops=("dropped", "doubled", "halved")),
     mutation.choice("euler.inverse", "I⁻¹", "α = I⁻¹·(τ − ω × I·ω): each component divided by its moment Iᵢ",

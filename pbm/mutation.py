@@ -19,7 +19,8 @@ factor     a constant factor (½, ¼, 1/12) missing or doubled, or written p/q i
 order      the operands of a non-commutative product swapped (:func:`variant`: ``"swapped"``)
 index      a step, time or count one early or one late (:func:`shift`: −1, +1)
 coupled    the components of a rotation, a cross product or a matrix product computed in place, each reading
-           the ones already overwritten (:func:`variant`: ``"in_place"``; :func:`rotate2`, :func:`cross3`)
+           the ones already overwritten, or one component's second term with its sign reversed
+           (:func:`variant`: ``"in_place"``, ``"sign_0"``…; :func:`rotate2`, :func:`cross3`)
 choice     the site's own alternatives: an update made with the old value, in place, a formula for
            another shape, the unstable form, another frame, a bound included (:func:`variant`)
 =========  ==============================================================================================
@@ -108,14 +109,18 @@ def index(name: str, what: str, formula: str, early: str = "one step early", lat
                 (Alternative("early", f"with {what} {early}", -1), Alternative("late", f"with {what} {late}", 1)))
 
 
-def coupled(name: str, what: str, formula: str, first: str = "x", rest: str = "y") -> Site:
+def coupled(name: str, what: str, formula: str, first: str = "x", rest: str = "y",
+            components: tuple[str, ...] = ()) -> Site:
     """Components of one vector operation (a rotation, a cross product, a matrix product) computed one after
-    another into the variables they are computed from, so ``rest`` reads ``first``'s new value
-    (:func:`rotate2`, :func:`cross3` compute either way)."""
-    return Site(name, "coupled", what, formula, (Alternative(
-        "in_place", f"with {what} computed in place ({first} overwritten before {rest}"
-                    f" {'are' if ' and ' in rest else 'is'} computed from it: keep"
-                    " the old components until every new one is computed)", "in_place"),))
+    another into the variables they are computed from, so ``rest`` reads ``first``'s new value; and, for each
+    of ``components`` (each a difference or sum of two products), that component with the sign of its second
+    term reversed (:func:`rotate2`, :func:`cross3` compute each way)."""
+    alts = [Alternative("in_place", f"with {what} computed in place ({first} overwritten before {rest}"
+                                    f" {'are' if ' and ' in rest else 'is'} computed from it: keep the old"
+                                    " components until every new one is computed)", "in_place")]
+    alts += [Alternative(f"sign_{c}", f"with the sign of the second term of the {c} component of {what} reversed",
+                         f"sign_{i}") for i, c in enumerate(components)]
+    return Site(name, "coupled", what, formula, tuple(alts))
 
 
 def choice(name: str, what: str, formula: str, *alternatives: tuple[str, str]) -> Site:
@@ -158,11 +163,16 @@ def variant(site: str) -> str | None:
 def rotate2(site: str) -> Callable[[float, float, float, float], tuple[float, float]]:
     """(c, s, x, y) → R·(x, y) with R = [[c, −s], [s, c]]: the slides' rotation, or (a :func:`coupled` site's
     mistake) y computed from the x already rotated.  Asked once; call the function in the loop."""
-    if variant(site) == "in_place":
+    how = variant(site)
+    if how == "in_place":
         def rotate(c: float, s: float, x: float, y: float) -> tuple[float, float]:
             x = c * x - s * y
             return x, s * x + c * y
         return rotate
+    if how == "sign_0":
+        return lambda c, s, x, y: (c * x + s * y, s * x + c * y)
+    if how == "sign_1":
+        return lambda c, s, x, y: (c * x - s * y, s * x - c * y)
     return lambda c, s, x, y: (c * x - s * y, s * x + c * y)
 
 
@@ -171,7 +181,18 @@ def cross3(site: str) -> Callable[[Any, Any], Any]:
     mistake) computed into a, component by component, each reading the components of a already overwritten."""
     import numpy as np
 
-    if variant(site) != "in_place":
+    how = variant(site)
+    if how is not None and how.startswith("sign_"):
+        k = int(how[5:])
+
+        def slipped(a: Any, b: Any) -> Any:
+            a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+            out = np.cross(a, b)
+            i, j = (k + 1) % 3, (k + 2) % 3
+            out[..., k] = a[..., i] * b[..., j] + a[..., j] * b[..., i]
+            return out
+        return slipped
+    if how != "in_place":
         return lambda a, b: np.cross(a, b)
 
     def cross(a: Any, b: Any) -> Any:

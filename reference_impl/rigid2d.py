@@ -133,6 +133,8 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
     # each thruster: (name, r, f local, its torque (r × f)_z in the body frame)
     table = [(name, r, f, (r[1] * f[0] - r[0] * f[1]) if swapped else (r[0] * f[1] - r[1] * f[0]))
              for name, r, f in craft.thrusters]
+    if mutation.variant("hover.torque_term") == "sign":  # (r_x·f_y + r_y·f_x)
+        table = [(name, r, f, r[0] * f[1] + r[1] * f[0]) for name, r, f, _tq in table]
     if mutation.variant("hover.torque_sign") == "magnitude":
         table = [(name, r, f, abs(tq)) for name, r, f, tq in table]
     x, y = float(craft.x[0]), float(craft.x[1])

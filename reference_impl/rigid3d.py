@@ -70,7 +70,8 @@ class RigidBody3D:
         divisors = {None: (I1, I2, I3), "dropped": (1.0, 1.0, 1.0), "times": (1 / I1, 1 / I2, 1 / I3)}
         self._div = divisors[inverse] if inverse in divisors else tuple((I1, I2, I3)[int(i)] for i in inverse)
         self._in_place = mutation.variant("euler.update") == "in_place"
-        self._gyro_in_place = mutation.variant("euler.gyro_product") == "in_place"
+        # ω × Iω computed component by component with one mistake (in place, a term's sign), or None
+        self._gyro_cross = mutation.cross3("euler.gyro_product") if mutation.variant("euler.gyro_product") else None
         self._world = mutation.variant("orient.product") == "swapped"
         self._old_w = mutation.variant("orient.velocity") == "old"
         self._angle = mutation.coef("orient.angle")
@@ -96,11 +97,8 @@ class RigidBody3D:
         w1, w2, w3 = old = self._w
         t1, t2, t3 = torque_body_n_m
         # α = I⁻¹(τ − ω × Iω), then ω ← ω + α dt
-        if self._gyro_in_place:  # (ω × Iω written into a copy of ω component by component: a mistake operator)
-            J1, J2, J3 = (float(v) for v in self.I)
-            g1 = w2 * J3 * w3 - w3 * J2 * w2
-            g2 = w3 * J1 * w1 - g1 * J3 * w3
-            g3 = g1 * J2 * w2 - g2 * J1 * w1
+        if self._gyro_cross is not None:  # (ω × Iω component by component, with one mistake: pbm.mutation)
+            g1, g2, g3 = self._gyro_cross(np.array(old), self.I * np.array(old)).tolist()
             w1, w2, w3 = (w1 + dt * (t1 - g1) / I1, w2 + dt * (t2 - g2) / I2, w3 + dt * (t3 - g3) / I3)
         elif self._in_place:
             w1 = w1 + dt * (t1 - d1 * w2 * w3) / I1

@@ -306,6 +306,7 @@ FRESH = {
     "apex_never_reset": {"bouncing_ball": ("bounce.apex:not_reset",)},
     "elapsed_to_now_while_paused": {"stopwatch": ("watch.paused_elapsed:now",)},
     "quaternion_not_normalised": {"rigid_body_3d": ("orient.form:unnormalised",)},
+    "cross_term_sign": {"newton": ("newton.cross:sign_y",), "rigid_body_3d": ("euler.gyro_product:sign_second",)},
 }
 
 
