@@ -93,7 +93,8 @@ class LightClock(ModelSpec):
         mutation.choice("clock.vertical", "the photon's vertical speed", "in the Earth frame the photon moves at"
                         " (v, ±u) with u = √(c² − v²), so that its speed is c",
                         ("c", ("with the photon going up and down at c in the Earth frame too (then it is faster"
-                              " than light)"))),
+                              " than light)")),
+                        ("minus", "with the vertical speed c − v (speeds subtracted, not √(c² − v²))")),
         mutation.factor("clock.proper", "the 2 of Δt = 2L/c", "Δt = 2L/c: up and down, one tick", 2.0),
         mutation.index("clock.ticks", "the number of round trips traced", "trace `ticks` round trips, then Δt_e ="
                        " their time / ticks", early="one short", late="one too many"),

@@ -118,7 +118,8 @@ class Newton(ModelSpec):
     sites = (
         mutation.choice("newton.forces", "the sum of the forces", "f_net = Σ fᵢ over every force",
                         ("early", "with the sum of the forces one force short (the last one left out)"),
-                        ("last", "with only the last force (the sum overwritten instead of added to)")),
+                        ("last", "with only the last force (the sum overwritten instead of added to)"),
+                        ("mean", "with the mean of the forces (Σ fᵢ / n) in place of their sum")),
         mutation.choice("newton.torque_sum", "the sum of the torques", "τ = Σ rᵢ × fᵢ over every force",
                         ("last", "with only the last force's torque (the sum overwritten instead of added to)"),
                         ("of_sums", "with (Σ rᵢ) × (Σ fᵢ) in place of Σ rᵢ × fᵢ")),

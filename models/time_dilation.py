@@ -150,7 +150,8 @@ class TimeDilation(ModelSpec):
                         ("not_squared", "with v/c where the slides have v²/c² (Δt/√(1 − v/c))"),
                         ("inverted", ("with Δt multiplied by √(1 − v²/c²) instead of divided: the moving clock's"
                                      " interval seen from the Earth is longer")),
-                        ("taylor", "with the first-order approximation γ ≈ 1 + β²/2 (good only for v ≪ c)")),
+                        ("taylor", "with the first-order approximation γ ≈ 1 + β²/2 (good only for v ≪ c)"),
+                        ("unrooted", "with Δt / (1 − v²/c²): the square root left out")),
         mutation.choice("dilation.excess", "Δt_e − Δt", "Δt_e − Δt = Δt·β² / (s(1 + s)), without subtracting",
                         ("subtracted", ("with Δt_e − Δt computed by subtracting the two nearly equal numbers (at low"
                                        " speed nothing is left of it)")),

@@ -58,6 +58,7 @@ OTHER_FORMS = {
     "not_squared": lambda dt, v, c: dt / math.sqrt(1 - v / c),
     "inverted": lambda dt, v, c: dt * math.sqrt(1 - (v / c) ** 2),
     "taylor": lambda dt, v, c: dt * (1 + 0.5 * (v / c) ** 2),
+    "unrooted": lambda dt, v, c: dt / (1.0 - v**2 / c**2),
 }
 
 

@@ -35,8 +35,11 @@ def simulate(mirror_distance_m: float, v_m_s: float, ticks: int = 10, c_m_s: flo
     _beta(v_m_s, c_m_s)
     L = mirror_distance_m
     uy = math.sqrt((c_m_s - v_m_s) * (c_m_s + v_m_s))  # vertical speed in the Earth frame, m/s
-    if mutation.variant("clock.vertical") == "c":  # (mistake operators: pbm.mutation)
+    vertical = mutation.variant("clock.vertical")  # (mistake operators: pbm.mutation)
+    if vertical == "c":
         uy = c_m_s
+    elif vertical == "minus":
+        uy = c_m_s - v_m_s
     mirror_at_start = mutation.variant("clock.mirror") == "start"
     ux = v_m_s
     t = x = y = 0.0

@@ -18,6 +18,8 @@ def net_force(forces_n: ArrayLike) -> NDArray[np.float64]:
     how = mutation.variant("newton.forces")  # (the sum one force short, or only the last: pbm.mutation)
     if how == "last":
         return f[-1].copy()
+    if how == "mean":
+        return f.mean(axis=0)
     return (f[:-1] if how == "early" else f).sum(axis=0)
 
 
