@@ -116,7 +116,8 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
     kd_w = craft.drag * mutation.coef("hover.drag_w") * c_both
     applied = craft.applied_torque * mutation.coef("hover.applied")
     frame = mutation.variant("hover.rotate")  # None, "local", "inverse", "degrees"
-    rotate = mutation.rotate2("hover.rotation")  # R(Ω)·f, its components together (or in place)
+    # R(Ω)·f with one of its mistakes (in place, a term's sign), or None for the slides' (inline: the hot loop)
+    rotate = mutation.rotate2("hover.rotation") if mutation.variant("hover.rotation") else None
     swapped = mutation.variant("hover.torque") == "swapped"
     world_torque = mutation.variant("hover.torque_frame") == "world"
     update = mutation.variant("hover.update")  # None, "explicit", "explicit_x", "explicit_angle", "taylor", …
@@ -157,7 +158,10 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
         torque = applied
         for name, r, f, tq in table:
             if name in on:
-                wx, wy = rotate(c, s, f[0], f[1])  # R(Ω)·f
+                if rotate is None:
+                    wx, wy = c * f[0] - s * f[1], s * f[0] + c * f[1]  # R(Ω)·f
+                else:
+                    wx, wy = rotate(c, s, f[0], f[1])
                 fx += wx
                 fy += wy
                 torque += (r[0] * wy - r[1] * wx) if world_torque else tq
