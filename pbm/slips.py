@@ -158,7 +158,8 @@ def copy_operators(spec: Any) -> list[Operator]:
             continue
         for src, dst in itertools.permutations(range(3), 2):
             a, b = "xyz"[src], "xyz"[dst]
-            text = (f"your {', '.join(keys)} are right but for the {b} component, which is the {a} component's"
+            text = (f"your {', '.join(keys)} {'are' if len(keys) > 1 else 'is'} right but for the {b} component,"
+                    f" which is the {a} component's"
                     f" value: the {b} line computes from {a}'s data (copied from the {a} line with a letter left"
                     " unchanged)")
             out.append(Operator(f"copied:{q}:{a}->{b}", spec.name, text, text, answer=_copied(keys, src, dst),
@@ -244,7 +245,8 @@ def table_operators(spec: Any, tables: dict[str, tuple[str, ...]]) -> list[Opera
             plural = _words(field) + ("" if field.endswith("s") else "s") if field else ""
             what = f"the {_words(param)}' {plural}" if field else f"the {_words(param)}"
             others = f"their other fields" if field else "the lists of the same length it goes with"
-            for how, words in (("reversed", "in reverse order"), ("shifted", "each one taken from the next entry")):
+            for how, words in (("reversed", "in reverse order"),
+                               ("shifted", "shifted by one entry (entry i taken from entry i + 1)")):
                 text = (f"your answers match the lecture's computation with {what} {words}, out of step with"
                         f" {others}: entry i of every per-index list belongs to the same item i")
                 key = f"table:{param}{'.' + field if field else ''}:{how}"
