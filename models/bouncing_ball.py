@@ -110,6 +110,18 @@ def lecture_impacts(params: dict, dt: float, steps: int, n: int) -> tuple[list[f
     return times, ambiguous
 
 
+def _impact_step_error(i) -> float:
+    """max |tₙ − tₙ,lecture| over the lecture's impacts (NaN where fewer are reported); inf where more are reported
+    than the lecture's scheme records in the run (an impact while the ball lies on the ground), unless the
+    lecture's next impact falls at the step after the last, where rounding could move it into the run."""
+    got, want = i.values.get("impact_times"), i.truth.values["lecture_impact_times"]
+    if isinstance(got, list) and len(got) > len(want):
+        r = i.request
+        if len(lecture_impacts(r.params, r.dt, r.steps + 1, int(r.params["n_apex"]))[0]) == len(want):
+            return math.inf
+    return list_err(got, want)
+
+
 def bounce_truth(req: Request) -> Truth:
     """Apex heights e^(2k)·v₁²/(2g) and impact times t₁, tₖ₊₁ = tₖ + 2eᵏv₁/g (:func:`bounce_events`), each
     listed where an implementation within the tolerance has certainly recorded it by the end of the run."""
@@ -265,8 +277,8 @@ class BouncingBall(ModelSpec):
                lambda i: list_err(i.values.get("impact_times"), i.truth.values["impact_times"]),
                value_keys=("impact_times",)),
         Metric("impact_step_error_max", "s", "max over impacts of |tₙ − tₙ,lecture|: each impact at the step where"
-               " the lecture's semi-implicit Euler with the slides' bounce records it",
-               lambda i: list_err(i.values.get("impact_times"), i.truth.values["lecture_impact_times"])),
+               " the lecture's semi-implicit Euler with the slides' bounce records it, and none where it records"
+               " none (a ball lying on the ground makes no impact)", _impact_step_error),
     )
     primary = ("apex_height_error_max", 1e-3)
     plot = Plot("position", "height of the lowest point (m)", index=1, hlines="apex_heights",
@@ -283,13 +295,18 @@ class BouncingBall(ModelSpec):
         mutation.choice("bounce.rebound", "the rebound", "if vy < 0 then vy ← −e·vy (e once per impact)",
                         ("twice", "with the restitution applied twice at an impact (vy ← e²·|vy|)"),
                         ("no_e", "with the rebound without e (vy ← −vy)")),
+        mutation.choice("bounce.rest", "an impact", "a flip of vy is an impact unless the ball was lying on the"
+                        " ground when the step began (y ≤ 0 and vy = 0)",
+                        ("counted", "with every flip counted as an impact, the ball lying on the ground too")),
         mutation.index("bounce.impact_time", "each impact time", "the impact found in step k is at t = k·dt (the"
                        " time after the step)"),
         mutation.choice("bounce.order", "the bounce's place in the step", "each step: move (v, then x), then the"
                         " bounce", ("before_move", ("with the bounce handled at the start of each step, before the"
                                                    " move (so each impact is found a step later)"))),
         mutation.choice("bounce.apex", "the apex height", "the apex is the highest y since the last impact",
-                        ("turn", "with each apex taken as the height at the step where vy turns")),
+                        ("turn", "with each apex taken as the height at the step where vy turns"),
+                        ("not_reset", "with the highest y never reset at an impact (each apex the highest y"
+                                      " since the start)")),
         *RUN_SITES,
     )
     constants = {"g": ("g", "m/s²"), "restitution": ("e", ""), "v0": ("v₀", "m/s")}

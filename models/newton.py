@@ -119,7 +119,8 @@ class Newton(ModelSpec):
     sites = (
         mutation.choice("newton.forces", "the sum of the forces", "f_net = Σ fᵢ over every force",
                         ("early", "with the sum of the forces one force short (the last one left out)"),
-                        ("last", "with only the last force (the sum overwritten instead of added to)")),
+                        ("last", "with only the last force (the sum overwritten instead of added to)"),
+                        ("mean", "with the mean of the forces (Σ fᵢ / n) in place of their sum")),
         mutation.choice("newton.torque_sum", "the sum of the torques", "τ = Σ rᵢ × fᵢ over every force",
                         ("last", "with only the last force's torque (the sum overwritten instead of added to)"),
                         ("of_sums", "with (Σ rᵢ) × (Σ fᵢ) in place of Σ rᵢ × fᵢ")),
@@ -131,6 +132,10 @@ class Newton(ModelSpec):
         mutation.choice("newton.linear", "the linear momentum", "G = m·v", ("dropped", "without the mass (G = v)")),
         mutation.order("newton.torque", "the cross product r × f", "τ = Σ rᵢ × fᵢ (r is where the force acts)"),
         mutation.order("newton.momentum", "the cross product r × m·v", "H = Σ rᵢ × mᵢ·vᵢ"),
+        # one cross product, as a program has one function for it: τ's and H's
+        mutation.coupled("newton.cross", "the cross products r × f and r × m·v", "a × b = (a_y·b_z − a_z·b_y,"
+                         " a_z·b_x − a_x·b_z, a_x·b_y − a_y·b_x), every component from the a given", first="a_x",
+                         rest="a_y and a_z", components=("x", "y", "z")),
         mutation.choice("newton.torque_origin", "the moment arms of τ", "τ = Σ rᵢ × fᵢ with rᵢ the application points"
                         " as given (from the centre of mass)", ("centroid", ("with each rᵢ measured from the centre of"
                                                                             " the application points"))),

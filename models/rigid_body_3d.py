@@ -224,6 +224,9 @@ def flip_times(hc, request, rec, traj):
 
 SITES = (
     mutation.order("euler.gyro", "the cross product ω × I·ω", "I·α = τ − ω × I·ω (Euler's equations)"),
+    mutation.coupled("euler.gyro_product", "the cross product ω × I·ω", "ω × I·ω = (ω₂·I₃ω₃ − ω₃·I₂ω₂,"
+                     " ω₃·I₁ω₁ − ω₁·I₃ω₃, ω₁·I₂ω₂ − ω₂·I₁ω₁), every component from the ω given", first="ω₁",
+                     rest="ω₂ and ω₃", components=("first", "second", "third")),
     mutation.term("euler.gyro_term", "the gyroscopic term ω × I·ω", "I·α = τ − ω × I·ω",
                   ops=("dropped", "doubled", "halved")),
     mutation.choice("euler.inverse", "I⁻¹", "α = I⁻¹·(τ − ω × I·ω): each component divided by its moment Iᵢ",
@@ -236,6 +239,11 @@ SITES = (
                                              " from the components already updated"))),
     mutation.order("orient.product", "the orientation product", "q ← q ⊗ Δq (R ← R·exp([ω·dt]×)): ω is in the"
                    " body frame, so Δq multiplies on the right"),
+    mutation.coupled("orient.matrix", "the product R·exp([ω·dt]×)", "R ← R·E: each entry Σₖ R_ik·E_kj from the R"
+                     " before the step", first="R_i1", rest="R_i2 and R_i3"),
+    mutation.choice("orient.form", "the turn of each step", "q ← q ⊗ Δq with Δq = (cos(θ/2), sin(θ/2)·ω/|ω|): a"
+                    " unit quaternion", ("unnormalised", ("with the first-order step q ← q + ½·q ⊗ (0, ω)·dt never"
+                                                          " normalised (|q| grows each step: divide q by |q|)"))),
     mutation.choice("orient.velocity", "the ω that turns the orientation", "turn the orientation by the new ω,"
                     " after its update", ("old", "with the orientation turned by the ω from before the step")),
     mutation.term("orient.angle", "the rotation angle |ω|·dt of each step",

@@ -217,21 +217,23 @@ class ReferenceEngine(Implementation):
         top, prev_vy = system.x[0, 1], system.v[0, 1]
         ts, xs, vs = [0.0], [system.x[0].copy()], [system.v[0].copy()]
         late = mutation.shift("bounce.impact_time")  # the impact of step k is at k·dt
-        at_turn = mutation.variant("bounce.apex") == "turn"  # the apex: the highest y since the impact
+        apex_rule = mutation.variant("bounce.apex")  # the apex: the highest y since the impact
+        at_turn, kept = apex_rule == "turn", apex_rule == "not_reset"
+        rest_counted = mutation.variant("bounce.rest") == "counted"  # (a flip while lying counted as an impact)
         if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
             ts.append(dt), xs.append(system.x[0].copy()), vs.append(system.v[0].copy())
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
                 before = system.bounces[0]
-                lying = system.x[0, 1] <= 0 and system.v[0, 1] == 0
+                lying = system.x[0, 1] <= 0 and system.v[0, 1] == 0 and not rest_counted
                 system.step(dt)
                 y, vy = system.x[0, 1], system.v[0, 1]
                 if system.bounces[0] != before and not lying:  # an impact in this step
                     impacts.append((k + late) * dt)
                 if prev_vy > 0 >= vy and impacts:  # rising → falling after an impact: an apex
                     apexes.append(y if at_turn else top)
-                top = y if system.bounces[0] != before else max(top, y)
+                top = y if system.bounces[0] != before and not kept else max(top, y)
                 prev_vy = vy
                 if k in recorded:
                     ts.append(recorded[k] * dt)
@@ -271,9 +273,11 @@ class ReferenceEngine(Implementation):
         body = RigidBody3D(p["inertia_diagonal"], p["omega0"])
         dt, recorded = request.dt, recorded_at(request)
         traj = {"t": [0.0], "omega_body": [body.w.copy()]}
-        rotations = [body.R]  # turned into quaternions at the end, all at once
+        # turned into quaternions at the end, all at once (a mistake operator's body reports its own quaternion)
+        orientation = (lambda: body.R) if body.q_reported is None else (lambda: np.array(body.q_reported))
+        rotations = [orientation()]
         if 0 in recorded:  # (a sample recorded before its step: the first one is the initial state)
-            traj["t"].append(dt), traj["omega_body"].append(body.w.copy()), rotations.append(body.R)
+            traj["t"].append(dt), traj["omega_body"].append(body.w.copy()), rotations.append(orientation())
         timer = StepTimer()
         with timer:
             for k in range(1, request.steps + 1):
@@ -281,10 +285,13 @@ class ReferenceEngine(Implementation):
                 if k in recorded:
                     traj["t"].append(recorded[k] * dt)
                     traj["omega_body"].append(body.w.copy())
-                    rotations.append(body.R)
-        traj["quaternion"] = list(quaternions_from_matrices(np.array(rotations)))
-        values = {"final_angular_velocity": body.w.tolist(),
-                  "final_quaternion": quaternion_from_matrix(body.R).tolist()}
+                    rotations.append(orientation())
+        if body.q_reported is None:
+            traj["quaternion"] = list(quaternions_from_matrices(np.array(rotations)))
+            final = quaternion_from_matrix(body.R).tolist()
+        else:
+            traj["quaternion"], final = list(np.array(rotations)), list(body.q_reported)
+        values = {"final_angular_velocity": body.w.tolist(), "final_quaternion": final}
         return self.result(request, values, trajectory=traj, wall_s=timer.wall_s, steps=request.steps)
 
     # -- static models ----------------------------------------------------------------------

@@ -35,8 +35,11 @@ def simulate(mirror_distance_m: float, v_m_s: float, ticks: int = 10, c_m_s: flo
     _beta(v_m_s, c_m_s)
     L = mirror_distance_m
     uy = math.sqrt((c_m_s - v_m_s) * (c_m_s + v_m_s))  # vertical speed in the Earth frame, m/s
-    if mutation.variant("clock.vertical") == "c":  # (mistake operators: pbm.mutation)
+    vertical = mutation.variant("clock.vertical")  # (mistake operators: pbm.mutation)
+    if vertical == "c":
         uy = c_m_s
+    elif vertical == "minus":
+        uy = c_m_s - v_m_s
     mirror_at_start = mutation.variant("clock.mirror") == "start"
     ux = v_m_s
     t = x = y = 0.0
@@ -53,7 +56,8 @@ def simulate(mirror_distance_m: float, v_m_s: float, ticks: int = 10, c_m_s: flo
         t, x, y = t + leg_t, x + dx, target_y
         miss = max(miss, abs(x - v_m_s * (t - leg_t if mirror_at_start else t)))  # the mirror is at x = v t
         direction = -direction
-    per = ticks * (2 if mutation.variant("clock.period") == "per_leg" else 1)
+    period = mutation.variant("clock.period")
+    per = {"per_leg": 2 * ticks, "total": 1}.get(period, ticks)
     return LightClockTrace(ticks=ticks, tick_period_earth_s=t / per,
                            tick_period_ship_s=mutation.coef("clock.proper") * 2 * L / c_m_s,
                            path_length_per_tick_m=path / ticks, max_photon_speed_error=speed_err,

@@ -115,18 +115,27 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
     kd_v = craft.drag * mutation.coef("hover.drag_v") * c_both
     kd_w = craft.drag * mutation.coef("hover.drag_w") * c_both
     applied = craft.applied_torque * mutation.coef("hover.applied")
-    frame = mutation.variant("hover.rotate")  # None, "local", "inverse"
+    frame = mutation.variant("hover.rotate")  # None, "local", "inverse", "degrees"
+    # R(Ω)·f with one of its mistakes (in place, a term's sign), or None for the slides' (inline: the hot loop)
+    rotate = mutation.rotate2("hover.rotation") if mutation.variant("hover.rotation") else None
     swapped = mutation.variant("hover.torque") == "swapped"
     world_torque = mutation.variant("hover.torque_frame") == "world"
-    update = mutation.variant("hover.update")  # None, "explicit", "explicit_x", "explicit_angle"
+    update = mutation.variant("hover.update")  # None, "explicit", "explicit_x", "explicit_angle", "taylor", …
     law = mutation.variant("hover.drag_law")  # None, "quadratic_v", "quadratic": −k_d·|v|·v for −k_d·v
-    if mutation.variant("hover.inertia") == "mass":
+    moment = mutation.variant("hover.inertia")  # None, "mass", "dropped"
+    if moment == "mass":
         inertia = m
+    elif moment == "dropped":
+        inertia = 1.0
+    if mutation.variant("hover.mass") == "dropped":
+        m = 1.0
     old_x, old_angle = update in ("explicit", "explicit_x"), update in ("explicit", "explicit_angle")
     mean_x, mean_angle = update in ("trapezoid", "trapezoid_x"), update in ("trapezoid", "trapezoid_angle")
     # each thruster: (name, r, f local, its torque (r × f)_z in the body frame)
     table = [(name, r, f, (r[1] * f[0] - r[0] * f[1]) if swapped else (r[0] * f[1] - r[1] * f[0]))
              for name, r, f in craft.thrusters]
+    if mutation.variant("hover.torque_term") == "sign":  # (r_x·f_y + r_y·f_x)
+        table = [(name, r, f, r[0] * f[1] + r[1] * f[0]) for name, r, f, _tq in table]
     if mutation.variant("hover.torque_sign") == "magnitude":
         table = [(name, r, f, abs(tq)) for name, r, f, tq in table]
     x, y = float(craft.x[0]), float(craft.x[1])
@@ -141,14 +150,18 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
         if frame == "local":
             c, s = 1.0, 0.0
         else:
-            c, s = float(np.cos(angle)), float(np.sin(angle))
+            turn = angle * (math.pi / 180.0) if frame == "degrees" else angle
+            c, s = float(np.cos(turn)), float(np.sin(turn))
             if frame == "inverse":
                 s = -s
         fx = fy = 0.0
         torque = applied
         for name, r, f, tq in table:
             if name in on:
-                wx, wy = c * f[0] - s * f[1], s * f[0] + c * f[1]  # R(Ω)·f
+                if rotate is None:
+                    wx, wy = c * f[0] - s * f[1], s * f[0] + c * f[1]  # R(Ω)·f
+                else:
+                    wx, wy = rotate(c, s, f[0], f[1])
                 fx += wx
                 fy += wy
                 torque += (r[0] * wy - r[1] * wx) if world_torque else tq
@@ -161,14 +174,17 @@ def fly(craft: Hovercraft, on_at_step: Callable[[int], set[str]], dt: float, ste
             fx, fy = fx - kd_v * speed * vx, fy - kd_v * speed * vy
             torque += -kd_w * (abs(omega) if law == "quadratic" else 1.0) * omega
         ovx, ovy, oomega = vx, vy, omega
-        vx = vx + (dt / m) * fx
-        vy = vy + (dt / m) * fy
+        if update != "stale_v":
+            vx = vx + (dt / m) * fx
+            vy = vy + (dt / m) * fy
         if mean_x:
             x, y = x + dt * 0.5 * (ovx + vx), y + dt * 0.5 * (ovy + vy)
+        elif update == "taylor":  # (x ← x + v·dt + ½·(F/m)·dt², with the new v)
+            x, y = x + dt * vx + 0.5 * dt * (dt / m) * fx, y + dt * vy + 0.5 * dt * (dt / m) * fy
         else:
             x = x + dt * (ovx if old_x else vx)
             y = y + dt * (ovy if old_x else vy)
-        omega = omega + (dt / inertia) * torque
+        omega = oomega if update == "stale_omega" else omega + (dt / inertia) * torque
         angle = angle + dt * (0.5 * (oomega + omega) if mean_angle else oomega if old_angle else omega)
         if k + 1 in recorded:
             rows.append((recorded[k + 1], x, y, vx, vy, angle, omega))

@@ -70,9 +70,16 @@ class RigidBody3D:
         divisors = {None: (I1, I2, I3), "dropped": (1.0, 1.0, 1.0), "times": (1 / I1, 1 / I2, 1 / I3)}
         self._div = divisors[inverse] if inverse in divisors else tuple((I1, I2, I3)[int(i)] for i in inverse)
         self._in_place = mutation.variant("euler.update") == "in_place"
+        # ω × Iω computed component by component with one mistake (in place, a term's sign), or None
+        self._gyro_cross = mutation.cross3("euler.gyro_product") if mutation.variant("euler.gyro_product") else None
         self._world = mutation.variant("orient.product") == "swapped"
         self._old_w = mutation.variant("orient.velocity") == "old"
         self._angle = mutation.coef("orient.angle")
+        self._R_in_place = mutation.variant("orient.matrix") == "in_place"
+        #: (a mistake operator) the orientation kept as a quaternion stepped q ← q + ½·q ⊗ (0, ω)·dt and never
+        #: normalised: what the body reports then (w, x, y, z), None for the slides' turn
+        self.q_reported: list[float] | None = [1.0, 0.0, 0.0, 0.0] if (
+            mutation.variant("orient.form") == "unnormalised" and orientation is None) else None
 
     @property
     def w(self) -> NDArray[np.float64]:
@@ -90,7 +97,10 @@ class RigidBody3D:
         w1, w2, w3 = old = self._w
         t1, t2, t3 = torque_body_n_m
         # α = I⁻¹(τ − ω × Iω), then ω ← ω + α dt
-        if self._in_place:
+        if self._gyro_cross is not None:  # (ω × Iω component by component, with one mistake: pbm.mutation)
+            g1, g2, g3 = self._gyro_cross(np.array(old), self.I * np.array(old)).tolist()
+            w1, w2, w3 = (w1 + dt * (t1 - g1) / I1, w2 + dt * (t2 - g2) / I2, w3 + dt * (t3 - g3) / I3)
+        elif self._in_place:
             w1 = w1 + dt * (t1 - d1 * w2 * w3) / I1
             w2 = w2 + dt * (t2 - d2 * w3 * w1) / I2
             w3 = w3 + dt * (t3 - d3 * w1 * w2) / I3
@@ -117,8 +127,20 @@ class RigidBody3D:
         r = self._R
         if self._world:  # E·R: the body's ω applied in the world frame
             r, E = E, r
-        self._R = [r[3 * i] * E[j] + r[3 * i + 1] * E[3 + j] + r[3 * i + 2] * E[6 + j]
-                   for i in range(3) for j in range(3)]
+        if self.q_reported is not None:
+            qw, qx, qy, qz = self.q_reported
+            h = 0.5 * dt
+            self.q_reported = [qw - h * (qx * u1 + qy * u2 + qz * u3), qx + h * (qw * u1 + qy * u3 - qz * u2),
+                               qy + h * (qw * u2 + qz * u1 - qx * u3), qz + h * (qw * u3 + qx * u2 - qy * u1)]
+        if self._R_in_place:  # (the product written into R entry by entry, each row reading its new entries)
+            r = list(r)
+            for i in range(3):
+                for j in range(3):
+                    r[3 * i + j] = r[3 * i] * E[j] + r[3 * i + 1] * E[3 + j] + r[3 * i + 2] * E[6 + j]
+            self._R = r
+        else:
+            self._R = [r[3 * i] * E[j] + r[3 * i + 1] * E[3 + j] + r[3 * i + 2] * E[6 + j]
+                       for i in range(3) for j in range(3)]
         self._steps += 1
         if self._steps % 1000 == 0 and all(map(math.isfinite, self._R)):
             u, _, vt = np.linalg.svd(self.R)
