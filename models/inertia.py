@@ -113,7 +113,9 @@ SITES = (
     mutation.choice("inertia.capsule", "the capsule's moments", "I_xx = m_c(r²/4 + l²/12) + m_s(2/5·r² + l²/4 +"
                     " 3l·r/8), I_zz = m_c·r²/2 + 2/5·m_s·r² (cylinder and caps, the caps moved by the parallel-axis"
                     " theorem)", ("no_caps", "without the caps (the cylinder's moments with the whole mass)"),
-                    ("no_offset", "with the caps' moments about their own centre (no parallel-axis term)")),
+                    ("no_offset", "with the caps' moments about their own centre (no parallel-axis term)"),
+                    ("one_cap", "with the caps' volume of one hemisphere, ⅔·π·r³, where the two caps make a sphere,"
+                                " 4/3·π·r³ (one of the two caps left out of the mass split m_c : m_s)")),
     mutation.choice("inertia.disc", "the disc's moments", "I_zz = ½·m·r², I_xx = I_yy = ¼·m·r²",
                     ("ring", "with the thin ring's moments (m·r², ½·m·r²)"),
                     ("in_plane_zero", ("with the moments about the axes in its plane 0 (they are I_zz/2: the"

@@ -18,6 +18,8 @@ angle       an angle (rad, rad/s) read as if it were in degrees and converted (Ã
 table       a per-index table in another order than the tables it goes with (reversed, or each entry paired
             with the next one's): a list of rows, or one vector field of a list of records (the thrusters'
             r against their f)
+input       one input read where another of the same unit and shape belongs (copy-paste of a name: the
+            particles' positions where the forces' points belong), each ordered pair
 ==========  ==================================================================================================
 
 Each operator has its sentence in the student's terms with the slides' rule, and one without the case's
@@ -254,7 +256,48 @@ def table_operators(spec: Any, tables: dict[str, tuple[str, ...]]) -> list[Opera
     return out
 
 
+def _kind(value: Any) -> tuple[int, ...] | None:
+    """The nesting of a numeric request value: () a number, (3,) a 3-vector, (n, 3) n of them; None otherwise."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, (int, float)):
+        return ()
+    if isinstance(value, (list, tuple)) and value:
+        inner = {_kind(x) for x in value}
+        if len(inner) == 1 and None not in inner:
+            return (len(value), *inner.pop())
+    return None
+
+
+def _read_for(target: str, source: str):
+    """``target`` read from ``source``: the same kind of value, or, for lists of rows, the source's first rows
+    (its i-th row read in a loop over the target's items), where it has as many."""
+    def change(params: dict[str, Any]) -> dict[str, Any] | None:
+        a, b = params.get(target), params.get(source)
+        ka, kb = _kind(a), _kind(b)
+        if ka is None or kb is None or len(ka) != len(kb) or ka[1:] != kb[1:] or (ka and kb[0] < ka[0]):
+            return None
+        new = b[:len(a)] if ka else b
+        return None if new == a else {**params, target: new}
+    return change
+
+
+def input_operators(spec: Any) -> list[Operator]:
+    """One input read where another belongs (copy-paste of a name: the particles' positions for the forces'
+    points): every ordered pair of the model's settable parameters with the same unit, wherever a request gives
+    both with the same shape (a list of rows read for a shorter one: its first rows, index by index)."""
+    out = []
+    keys = [k for k, p in spec.params.items() if not p.hidden and p.unit not in ("", "1") and not p.choices]
+    for a, b in itertools.permutations(keys, 2):
+        if spec.params[a].unit != spec.params[b].unit:
+            continue
+        text = (f"your answers match the lecture's computation with the request's {b} ({spec.params[b].doc}) read"
+                f" where its {a} belongs ({spec.params[a].doc}): read {a} there")
+        out.append(Operator(f"input:{a}<-{b}", spec.name, text, text, params=_read_for(a, b), family="input"))
+    return out
+
+
 def operators(spec: Any, tables: dict[str, tuple[str, ...]]) -> list[Operator]:
     """Every programming slip that fits the model (the module doc)."""
     return [*alias_operators(spec), *row_alias_operators(spec), *stale_operators(spec), *copy_operators(spec), *loop_operators(spec),
-            *angle_operators(spec), *table_operators(spec, tables)]
+            *angle_operators(spec), *table_operators(spec, tables), *input_operators(spec)]

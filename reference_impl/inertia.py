@@ -63,15 +63,16 @@ def thin_rod(m: float, length: float) -> NDArray[np.float64]:
     return np.array([i, i, 0.0])
 
 
-def capsule_masses(m: float, r: float, length: float) -> tuple[float, float]:
-    """(cylinder mass, caps mass) of a uniform capsule of total mass m, kg."""
+def capsule_masses(m: float, r: float, length: float, caps: int = 2) -> tuple[float, float]:
+    """(cylinder mass, caps mass) of a uniform capsule of total mass m, kg: its two hemispherical caps make
+    one sphere (``caps``: how many hemispheres the volume counts)."""
     v_cyl = math.pi * r**2 * length
-    v_sph = 4 / 3 * math.pi * r**3
+    v_sph = caps * 2 / 3 * math.pi * r**3
     return m * v_cyl / (v_cyl + v_sph), m * v_sph / (v_cyl + v_sph)
 
 
-def capsule(m: float, r: float, length: float) -> NDArray[np.float64]:
-    mc, ms = capsule_masses(m, r, length)
+def capsule(m: float, r: float, length: float, caps: int = 2) -> NDArray[np.float64]:
+    mc, ms = capsule_masses(m, r, length, caps)
     ixx = mc * (r**2 / 4 + length**2 / 12) + ms * (2 / 5 * r**2 + length**2 / 4 + 3 * length * r / 8)
     return np.array([ixx, ixx, mc * r**2 / 2 + 2 / 5 * ms * r**2])
 
@@ -165,7 +166,8 @@ OTHER_FORMULAS = {
     "rod": {"end": lambda m, d: np.array([m * d["length"] ** 2 / 3] * 2 + [0.0]),
             "all_axes": lambda m, d: np.full(3, m * d["length"] ** 2 / 12), "integer": lambda m, d: np.zeros(3)},
     "capsule": {"no_caps": lambda m, d: solid_cylinder(m, d["radius"], d["length"]),
-                "no_offset": lambda m, d: _capsule_no_offset(m, d["radius"], d["length"])},
+                "no_offset": lambda m, d: _capsule_no_offset(m, d["radius"], d["length"]),
+                "one_cap": lambda m, d: capsule(m, d["radius"], d["length"], caps=1)},
     "disc": {"ring": lambda m, d: ring(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(disc(m, d["radius"])),
              "integer": lambda m, d: np.zeros(3)},
     "ring": {"disc": lambda m, d: disc(m, d["radius"]), "in_plane_zero": lambda m, d: _in_plane_zero(ring(m, d["radius"])),

@@ -157,3 +157,19 @@ def test_the_tables_are_found_in_the_catalog_and_a_vector_is_not_one():
             assert param in registry.model(model).params, (model, param)
     assert "thrusters" in tables("rigid_body_2d") and "x0" not in tables("rigid_body_2d")
     assert "x0" not in tables("particle_system") and "g" not in tables("newton")
+
+
+def test_an_input_read_for_another_takes_its_rows_index_by_index_and_only_of_the_same_unit():
+    """The particles' positions read where the forces' points belong: the first rows of the longer list (its
+    i-th row read in a loop over the forces), never from a shorter list, never across units or kinds."""
+    spec = registry.model("newton")
+    ops = {op.key: op for op in slips.input_operators(spec)}
+    op = ops["input:application_points<-particle_positions"]
+    p = {"application_points": [[1.0, 0.0, 0.0]], "particle_positions": [[0.0, 2.0, 0.0], [5.0, 5.0, 5.0]]}
+    assert op.params(p)["application_points"] == [[0.0, 2.0, 0.0]]
+    back = ops["input:particle_positions<-application_points"]
+    assert back.params(p) is None  # one row cannot stand for two
+    assert op.params({**p, "particle_positions": [[1.0, 0.0, 0.0]]}) is None  # the same value: no mistake shows
+    units = {spec.params[k].unit for k in ("application_points", "particle_positions")}
+    assert units == {"m"} and not any(k.startswith("input:forces<-") and "points" in k for k in ops)
+    assert all(spec.params[k.split(":")[1].split("<-")[0]].unit == spec.params[k.split("<-")[1]].unit for k in ops)
