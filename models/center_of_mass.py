@@ -74,7 +74,10 @@ class CenterOfMass(ModelSpec):
                         ("count", "with every position weighted 1 (the plain mean of the positions)")),
         mutation.choice("com.divide", "the divisor", "c = Σ mᵢcᵢ / Σ mᵢ",
                         ("count", "with Σ mᵢcᵢ divided by the number of masses instead of their total"),
-                        ("none", "with Σ mᵢcᵢ not divided by Σ mᵢ (a total, not the centre)")),
+                        ("none", "with Σ mᵢcᵢ not divided by Σ mᵢ (a total, not the centre)"),
+                        ("per_component", "with the total Σ mᵢ summed inside the loop over the three coordinates, so"
+                                          " counted three times (total_mass = 3·Σ mᵢ, c = Σ mᵢcᵢ / (3·Σ mᵢ)): sum"
+                                          " the masses once, outside that loop")),
         mutation.choice("com.sum", "the sum Σ mᵢcᵢ", "c = Σ mᵢcᵢ / Σ mᵢ over every mass",
                         ("last", "with only the last mass's mᵢcᵢ (the sum overwritten instead of added to)")),
     )

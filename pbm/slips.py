@@ -10,7 +10,9 @@ family      the mistake (what the mutant answers instead of the reference's answ
 alias       a series appended by reference: every sample is the final state (all of them, or all after the
             first, which was a copy), each series on its own and all at once; a per-item table (one row per
             particle) whose rows are all the last item's, alone or with its mean computed from it
-stale       a quantity never updated from its initial value: its series and its final value stay at the start
+stale       a quantity never updated from its initial value: its series and its final value stay at the start;
+            a final value without a series reported as the request's initial value (x0, v0, initial_…) of its
+            unit, or the mean of its items
 copy        one component of a vector computed from another's data (copy-paste: z from y), each vector on its
             own, each ordered pair of components
 loop        the loop taking steps − 1 or steps + 1 steps (the request answered with that many)
@@ -31,6 +33,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from dataclasses import replace
 from typing import Any
 
@@ -297,7 +300,49 @@ def input_operators(spec: Any) -> list[Operator]:
     return out
 
 
+#: a parameter that is an initial state (x0, v0, omega0, angle0, initial_velocities): the specs' naming
+INITIAL = re.compile(r"^initial_|0$")
+
+
+def _reported_as(key: str, param: str):
+    """``key`` reported as the request's ``param``: the same value, or the mean of its items (one row each)."""
+    def answer(params: dict, values: dict, trajectory: dict | None) -> tuple[dict, dict | None] | None:
+        x, v = params.get(param), values.get(key)
+        kx, kv = _kind(x), _kind(v)
+        if kx is None or kv is None:
+            return None
+        if kx == kv:
+            new: Any = x
+        elif len(kx) == len(kv) + 1 and kx[1:] == kv and kx[0] > 1:
+            new = [math.fsum(c) / len(x) for c in zip(*x)] if kv else math.fsum(x) / len(x)
+        else:
+            return None
+        return None if new == v else ({**values, key: new}, trajectory)
+    return answer
+
+
+def stale_value_operators(spec: Any) -> list[Operator]:
+    """A final value never updated from the initial state it starts from (an output without a series: the
+    stale family's series cannot show it): reported as the request's initial value of the same unit, or the
+    mean of its items (the explosion's mean velocity left at the mean of the initial velocities)."""
+    out = []
+    series = set(_series(spec))
+    for key, shape in spec.values.items():
+        if key.removeprefix("final_") in series or key in series or (shape.dims and isinstance(shape.dims[0], str)):
+            continue  # a series shows it (the stale family), or a list over items or events is no initial state
+        for param, p in spec.params.items():
+            if p.unit != shape.unit or not INITIAL.search(param):
+                continue
+            text = (f"your {key} is the request's {param} ({p.doc}){' averaged over its items' if len(shape.dims) < 2 else ''}"
+                    f" where the steps move it: it is never updated from its initial value (the update writes"
+                    " another variable, or a copy of it)")
+            out.append(Operator(f"stale:{key}={param}", spec.name, text, text, answer=_reported_as(key, param),
+                                family="stale"))
+    return out
+
+
 def operators(spec: Any, tables: dict[str, tuple[str, ...]]) -> list[Operator]:
     """Every programming slip that fits the model (the module doc)."""
     return [*alias_operators(spec), *row_alias_operators(spec), *stale_operators(spec), *copy_operators(spec), *loop_operators(spec),
-            *angle_operators(spec), *table_operators(spec, tables), *input_operators(spec)]
+            *angle_operators(spec), *table_operators(spec, tables), *input_operators(spec),
+            *stale_value_operators(spec)]

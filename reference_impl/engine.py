@@ -304,7 +304,7 @@ class ReferenceEngine(Implementation):
     def run_center_of_mass(self, request: Request) -> Result:
         p = request.params
         values = {"center_of_mass": mass.center_of_mass(p["positions"], p["masses"]).tolist(),
-                  "total_mass": mass.total_mass(p["masses"])}
+                  "total_mass": mass.total_mass(p["masses"], dims=len(p["positions"][0]))}
         return self.result(request, values)
 
     def run_newton(self, request: Request) -> Result:

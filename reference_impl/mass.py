@@ -34,12 +34,16 @@ def center_of_mass(positions_m: ArrayLike, masses_kg: ArrayLike) -> NDArray[np.f
     if divide is None:  # Σ sᵢxᵢ/Σ sᵢ, the masses scaled by a power of two (the docstring)
         s = np.ldexp(w, -int(np.frexp(w.max())[1]))
         return (s[:, None] * x).sum(axis=0) / s.sum()
+    if divide == "per_component":  # the total summed inside the loop over the d coordinates: d·Σ mᵢ
+        return (w[:, None] * x).sum(axis=0) / (x.shape[1] * w.sum())
     return (w[:, None] * x).sum(axis=0) / {"count": float(len(m)), "none": 1.0}[divide]
 
 
-def total_mass(masses_kg: ArrayLike) -> float:
-    """m = Σ mᵢ, kg."""
-    return float(np.sum(masses_kg))
+def total_mass(masses_kg: ArrayLike, dims: int = 3) -> float:
+    """m = Σ mᵢ, kg (``dims``: the coordinates a total summed inside their loop would count it for, the mistake
+    operators' ``com.divide``)."""
+    total = float(np.sum(masses_kg))
+    return dims * total if mutation.variant("com.divide") == "per_component" else total
 
 
 DensityFn = Callable[[NDArray[np.float64]], NDArray[np.float64]]
