@@ -304,16 +304,16 @@ def input_operators(spec: Any) -> list[Operator]:
 INITIAL = re.compile(r"^initial_|0$")
 
 
-def _reported_as(key: str, param: str):
-    """``key`` reported as the request's ``param``: the same value, or the mean of its items (one row each)."""
+def _reported_as(key: str, param: str, mean: bool):
+    """``key`` reported as the request's ``param``: the same value, or (``mean``) the mean of its items."""
     def answer(params: dict, values: dict, trajectory: dict | None) -> tuple[dict, dict | None] | None:
         x, v = params.get(param), values.get(key)
         kx, kv = _kind(x), _kind(v)
         if kx is None or kv is None:
             return None
-        if kx == kv:
+        if not mean and kx == kv:
             new: Any = x
-        elif len(kx) == len(kv) + 1 and kx[1:] == kv and kx[0] > 1:
+        elif mean and len(kx) == len(kv) + 1 and kx[1:] == kv and kx[0] > 1:
             new = [math.fsum(c) / len(x) for c in zip(*x)] if kv else math.fsum(x) / len(x)
         else:
             return None
@@ -333,11 +333,11 @@ def stale_value_operators(spec: Any) -> list[Operator]:
         for param, p in spec.params.items():
             if p.unit != shape.unit or not INITIAL.search(param):
                 continue
-            text = (f"your {key} is the request's {param} ({p.doc}){' averaged over its items' if len(shape.dims) < 2 else ''}"
-                    f" where the steps move it: it is never updated from its initial value (the update writes"
-                    " another variable, or a copy of it)")
-            out.append(Operator(f"stale:{key}={param}", spec.name, text, text, answer=_reported_as(key, param),
-                                family="stale"))
+            for mean, how in ((False, ""), (True, " averaged over its items")):
+                text = (f"your {key} is the request's {param} ({p.doc}){how} where the steps move it: it is never"
+                        " updated from its initial value (the update writes another variable, or a copy of it)")
+                out.append(Operator(f"stale:{key}={'mean:' if mean else ''}{param}", spec.name, text, text,
+                                    answer=_reported_as(key, param, mean), family="stale"))
     return out
 
 

@@ -180,11 +180,12 @@ def test_a_final_value_never_updated_is_its_initial_state_or_the_mean_of_its_ite
     stepped); a vector left at a vector initial state; nothing where the kinds differ or the value is right."""
     spec = registry.model("particle_system")
     ops = {op.key: op for op in slips.stale_value_operators(spec)}
-    vel = ops["stale:final_velocity=initial_velocities"].answer
+    vel = ops["stale:final_velocity=mean:initial_velocities"].answer
     params = {"initial_velocities": [[1.0, 2.0, 0.0], [3.0, 0.0, 0.0]], "x0": [0.0, 1.0, 0.0]}
     values = {"final_velocity": [0.0, -8.0, 0.0], "final_position": [1.0, 1.0, 1.0]}
     assert vel(params, values, None)[0]["final_velocity"] == [2.0, 1.0, 0.0]
     assert vel(params, {**values, "final_velocity": [2.0, 1.0, 0.0]}, None) is None
     assert ops["stale:final_position=x0"].answer(params, values, None)[0]["final_position"] == [0.0, 1.0, 0.0]
     assert not any(k.startswith("stale:final_positions") for k in ops)  # one row per particle: no initial state
-    assert all(slips.INITIAL.search(k.split("=")[1]) for k in ops)
+    assert ops["stale:final_velocity=initial_velocities"].answer(params, values, None) is None  # rows: only their mean
+    assert all(slips.INITIAL.search(k.split("=")[1].removeprefix("mean:")) for k in ops)
