@@ -14,7 +14,7 @@ stale       a quantity never updated from its initial value: its series and its 
             a final value without a series reported as the request's initial value (x0, v0, initial_…) of its
             unit, or the mean of its items
 copy        one component of a vector computed from another's data (copy-paste: z from y), each vector on its
-            own, each ordered pair of components
+            own, each ordered pair of components, and one component's for all three
 loop        the loop taking steps − 1 or steps + 1 steps (the request answered with that many)
 angle       an angle (rad, rad/s) read as if it were in degrees and converted (× π/180)
 table       a per-index table in another order than the tables it goes with (reversed, or each entry paired
@@ -137,12 +137,13 @@ def stale_operators(spec: Any) -> list[Operator]:
     return out
 
 
-def _copied(keys: tuple[str, ...], src: int, dst: int):
+def _copied(keys: tuple[str, ...], src: int, dst: tuple[int, ...]):
     def row(x: Any) -> Any:
         if isinstance(x, (list, tuple)) and x and isinstance(x[0], (list, tuple)):
             return [row(r) for r in x]
         y = list(x)
-        y[dst] = y[src]
+        for d in dst:
+            y[d] = y[src]
         return y
 
     def answer(_params: dict, values: dict, trajectory: dict | None) -> tuple[dict, dict | None] | None:
@@ -167,7 +168,14 @@ def copy_operators(spec: Any) -> list[Operator]:
                     f" which is the {a} component's"
                     f" value: the {b} line computes from {a}'s data (copied from the {a} line with a letter left"
                     " unchanged)")
-            out.append(Operator(f"copied:{q}:{a}->{b}", spec.name, text, text, answer=_copied(keys, src, dst),
+            out.append(Operator(f"copied:{q}:{a}->{b}", spec.name, text, text, answer=_copied(keys, src, (dst,)),
+                                family="copy"))
+        for src in range(3):  # one component's line for all three (the normal axis's formula for every axis)
+            a, rest = "xyz"[src], tuple(i for i in range(3) if i != src)
+            text = (f"your {', '.join(keys)} {'have' if len(keys) > 1 else 'has'} every component equal to the {a}"
+                    f" component's value: the other lines compute from {a}'s data (the {a} line copied for"
+                    " them, each with a letter left unchanged)")
+            out.append(Operator(f"copied:{q}:{a}->all", spec.name, text, text, answer=_copied(keys, src, rest),
                                 family="copy"))
     return out
 
