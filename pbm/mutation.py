@@ -30,8 +30,8 @@ Besides the code's sites, rules make operators from the spec's declarations alon
 ``constants_written``, g = −10, k_d = 0.3, e = 0.9, I = 1/k_d, and every value the visible scenarios give)
 in place of the request's, kept in **single precision**, or two ``exchangeable`` parameters swapped; an
 answer reported in **another unit** (µs as s or ms, rad as degrees, m as cm or mm), each quantity alone and
-all of a unit at once; a static 3-vector with its **components in another order, one left at 0, or one
-axis's for all three**, for each formula on its own where a parameter chooses among them; and a series recorded **one step behind** the
+all of a unit at once; a static 3-vector with its **components in another order or one left at 0**, for each
+formula on its own where a parameter chooses among them; and a series recorded **one step behind** the
 others, spliced from the ``run.sample`` site's mutant; and the **programming slips** of :mod:`pbm.slips`
 (a series appended by reference, a quantity never updated, a component copied from another, the loop one
 step off, an angle read as degrees, a table out of order).  ``ModelSpec.more_operators`` adds what none of
@@ -434,8 +434,7 @@ def _permuted(key: str, order: tuple[int | None, ...], scope: tuple[str, Any] | 
 
 def order_operators(spec: Any) -> list[Operator]:
     """A 3-vector answer of a model without time steps with its components in another order (axes mixed up),
-    with one of them left at 0 (a planar program), or with one axis's value for all three; where a parameter
-    chooses among formulas
+    or with one of them left at 0 (a planar program); where a parameter chooses among formulas
     (``ParamSpec.choices``: the shape), for each choice on its own."""
     if spec.time_stepped:
         return []
@@ -463,10 +462,6 @@ def order_operators(spec: Any) -> list[Operator]:
                 kept = tuple(None if j == i else j for j in range(3))
                 out.append(Operator(f"dropped:{tag}{key}:{'xyz'[i]}", spec.name, text, text,
                                     answer=_permuted(key, kept, scope), family="order"))
-                text = (f"{whose} has every component equal to its {'xyz'[i]} component: that axis's formula used for"
-                        " all three, where each axis has its own")
-                out.append(Operator(f"same:{tag}{key}:{'xyz'[i]}", spec.name, text, text,
-                                    answer=_permuted(key, (i, i, i), scope), family="order"))
     return out
 
 

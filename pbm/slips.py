@@ -170,7 +170,10 @@ def copy_operators(spec: Any) -> list[Operator]:
                     " unchanged)")
             out.append(Operator(f"copied:{q}:{a}->{b}", spec.name, text, text, answer=_copied(keys, src, (dst,)),
                                 family="copy"))
-        for src in range(3):  # one component's line for all three (the normal axis's formula for every axis)
+        # one component's line for all three, where a series shows it: in a static answer one number can equal
+        # another by another mistake (a ring's I_zz taken as the disc's ½·m·r² equals its I_xx), and the cause
+        # named would be false
+        for src in range(3) if spec.time_stepped and tkeys else ():
             a, rest = "xyz"[src], tuple(i for i in range(3) if i != src)
             text = (f"your {', '.join(keys)} {'have' if len(keys) > 1 else 'has'} every component equal to the {a}"
                     f" component's value: the other lines compute from {a}'s data (the {a} line copied for"

@@ -117,9 +117,11 @@ def test_a_copied_component_takes_another_components_value_in_every_row():
     assert v["final_position"] == [1, 2, 2] and v["final_velocity"] == [4, 5, 6]
     v, _ = _op(ops, "copied:positions:x->y").answer({}, values, None)
     assert v["final_positions"] == [[1, 1, 3], [7, 7, 9]]
-    v, _ = _op(ops, "copied:positions:z->all").answer({}, values, None)  # the normal axis's line for every axis
-    assert v["final_positions"] == [[3, 3, 3], [9, 9, 9]] and v["final_position"] == [1, 2, 3]
-    assert _op(ops, "copied:position:x->all").answer({}, {"final_position": [2, 2, 2]}, None) is None  # no change
+    assert not any(op.key.endswith("->all") for op in ops)  # no series: one number may equal another by chance
+    moving = slips.copy_operators(registry.model("particle"))
+    traj = {"t": [0, 1], "position": [[1, 2, 3], [4, 5, 6]], "velocity": [[0, 0, 0], [1, 1, 1]]}
+    v, t = _op(moving, "copied:position:z->all").answer({}, {"final_position": [4, 5, 6]}, traj)
+    assert v["final_position"] == [6, 6, 6] and t["position"] == [[3, 3, 3], [6, 6, 6]] and t["velocity"] == traj["velocity"]
 
 
 def test_the_loop_one_step_short_or_long_answers_another_number_of_steps():
