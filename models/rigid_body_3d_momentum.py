@@ -27,7 +27,7 @@ from pbm.model import Tolerance
 from pbm.protocol import Request
 
 from .common import params_key
-from .rigid_body_3d_truths import largest_omega
+from .rigid_body_3d_truths import _scales, largest_omega, linear_along
 
 
 def _derivatives(I: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -43,12 +43,9 @@ def _derivatives(I: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
 
 def momentum_error(request: Request, motion, until_s: float = math.inf) -> np.ndarray:
     """|ψ × Iω + I·e| at the request's sample times up to ``until_s`` (kg·m²/s per unit dt) along the exact
-    ``motion`` (the
-    truth's: ``omega(t)`` (k × 3) and ``omega_at(t)``).  (e, ψ) are carried in the units of the spin
+    ``motion`` (the truth's: ``omega(t)`` (k × 3) and ``omega_at(t)``).  (e, ψ) are carried in the units of the spin
     (:func:`models.rigid_body_3d_truths.linear_along`: e = S²·ẽ, ψ = S·ψ̃, so the sum is S²·|ψ̃ × Iu + I·ẽ|) and,
     where ω repeats within the run, over one period of it."""
-    from .rigid_body_3d_truths import _scales, linear_along
-
     p = request.params
     I = np.asarray(p["inertia_diagonal"], dtype=float)
     t = request.sample_times()

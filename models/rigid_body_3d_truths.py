@@ -385,7 +385,6 @@ def torque_free(req: Request, general: bool = False) -> Truth:
     :func:`judged_until`."""
     p = req.params
     I = np.asarray(p["inertia_diagonal"], dtype=float)
-    w0 = np.asarray(p["omega0"], dtype=float)
     sol = motion(req, general)
     t = req.sample_times()
     w = sol.omega(t)

@@ -260,7 +260,7 @@ def table_operators(spec: Any, tables: dict[str, tuple[str, ...]]) -> list[Opera
         for field in (fields or (None,)):
             plural = _words(field) + ("" if field.endswith("s") else "s") if field else ""
             what = f"the {_words(param)}' {plural}" if field else f"the {_words(param)}"
-            others = f"their other fields" if field else "the lists of the same length it goes with"
+            others = "their other fields" if field else "the lists of the same length it goes with"
             for how, words in (("reversed", "in reverse order"),
                                ("shifted", "shifted by one entry (entry i taken from entry i + 1)")):
                 text = (f"your answers match the lecture's computation with {what} {words}, out of step with"
